@@ -1,0 +1,84 @@
+"""The files a run writes (CONTRACT.md): probes.csv, run.json, final.npz, snapshots, the video.
+
+Every file is valid at every moment: probe rows are flushed as they are written, run.json is
+replaced atomically (status "running" until the end), and the video is finalised whatever ends the
+run.
+"""
+import csv
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .probes import format_value
+
+
+class RunOutput:
+    def __init__(self, out_dir, scene, probe_names, material_names, wall_position, video=True,
+                 window=None, arch="cpu"):
+        self.dir = Path(out_dir)
+        self.scene = scene
+        self.material_names = list(material_names)
+        self.wall_position = np.asarray(wall_position)
+        self.arch = arch
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self._csv_file = open(self.dir / "probes.csv", "w", newline="")
+        self._csv = csv.writer(self._csv_file)
+        self._csv.writerow(["time"] + list(probe_names))
+        self._csv_file.flush()
+        self.snapshot_index = 0
+        if scene.output["snapshots"]:
+            (self.dir / "snapshots").mkdir(exist_ok=True)
+        self.video = None
+        if video and scene.output["video"]:
+            from .video import RunVideo
+            self.video = RunVideo(self.dir / scene.output["video"], scene, self.material_names,
+                                  self.wall_position, window, arch)
+
+    def probe_row(self, time, values):
+        self._csv.writerow([format_value(time)] + [format_value(v) for v in values])
+        self._csv_file.flush()
+
+    def frame(self, time, arrays):
+        if self.scene.output["snapshots"]:
+            self._npz(self.dir / "snapshots" / f"{self.snapshot_index:06d}.npz", arrays, time=time)
+            self.snapshot_index += 1
+        if self.video is not None:
+            self.video.append(time, arrays)
+
+    def final(self, arrays):
+        self._npz(self.dir / "final.npz", arrays)
+
+    def _npz(self, path, arrays, time=None):
+        data = {"position": arrays["position"], "velocity": arrays["velocity"],
+                "pressure": arrays["pressure"], "material": arrays["material"].astype(np.int32),
+                "material_names": np.array(self.material_names, dtype=str),
+                "wall_position": self.wall_position}
+        if time is not None:
+            data["time"] = np.float64(time)
+        tmp = path.with_name(path.name + ".tmp.npz")
+        np.savez(tmp, **data)
+        os.replace(tmp, path)
+
+    def run_json(self, info):
+        doc = {"version": __version__, "arch": self.arch, "scene": self.scene.name,
+               "scene_file": str(self.scene.path), "dim": self.scene.scene["dim"],
+               "spacing": self.scene.spacing}
+        doc.update(info)
+        tmp = self.dir / "run.json.tmp"
+        tmp.write_text(json.dumps(doc, indent=2, default=_plain) + "\n")
+        os.replace(tmp, self.dir / "run.json")
+
+    def close(self):
+        if not self._csv_file.closed:
+            self._csv_file.close()
+        if self.video is not None:
+            self.video.close()
+
+
+def _plain(v):
+    if isinstance(v, np.generic):
+        return v.item()
+    raise TypeError(type(v))

@@ -1,0 +1,108 @@
+"""Particle state as a struct of Taichi ndarrays with preallocated capacity.
+
+Layout: wall and dummy particles occupy indices [0, n_wall) and never move; moving particles follow
+in [n_wall, n). A removed particle keeps its slot with material -1 until `compact` runs (at output
+times, never inside the step loop). Ndarrays (not fields) are passed to kernels so each kernel
+compiles once per process, whatever the number of scenes run in it.
+"""
+import numpy as np
+import taichi as ti
+
+STATS = 8           # per-step reductions read back by the host: see integrate.STAT_*
+
+
+def real_type():
+    return ti.lang.impl.get_runtime().default_fp
+
+
+class ParticleState:
+    def __init__(self, capacity, n_wall, n_materials):
+        real = real_type()
+        self.real = real
+        self.np_real = np.float64 if real == ti.f64 else np.float32
+        self.capacity = int(capacity)
+        self.n_wall = int(n_wall)
+        self.n = int(n_wall)
+        cap = self.capacity
+        vec = lambda: ti.Vector.ndarray(2, real, cap)
+        sca = lambda: ti.ndarray(real, cap)
+        self.pos, self.vel, self.acc, self.dvel = vec(), vec(), vec(), vec()
+        self.rho, self.mu, self.nd, self.p, self.q, self.wdist = (sca() for _ in range(6))
+        self.mat = ti.ndarray(ti.i32, cap)
+        self.wnear = ti.ndarray(ti.i32, cap)
+        nw = max(1, self.n_wall)
+        self.wall_normal = ti.Vector.ndarray(2, real, nw)
+        self.wall_depth = ti.ndarray(real, nw)
+        self.wall_layer = ti.ndarray(ti.i32, nw)
+        self.mat_rho = ti.ndarray(real, max(1, n_materials))
+        self.mat_mu = ti.ndarray(real, max(1, n_materials))
+        self.stats = ti.ndarray(real, STATS)
+
+    @property
+    def n_moving(self):
+        return self.n - self.n_wall
+
+    def bytes_per_particle(self):
+        b = 8 if self.real == ti.f64 else 4
+        return 4 * 2 * b + 6 * b + 2 * 4
+
+    def upload(self, wall_pos, wall_normal, wall_depth, wall_layer, pos, vel, mat, mat_rho, mat_mu):
+        nw, nm = len(wall_pos), len(pos)
+        if nw != self.n_wall:
+            raise ValueError("wall count differs from the allocation")
+        if nw + nm > self.capacity:
+            raise ValueError("capacity exceeded")
+        r = self.np_real
+        allpos = np.zeros((self.capacity, 2), r)
+        allpos[:nw], allpos[nw:nw + nm] = wall_pos, pos
+        allvel = np.zeros((self.capacity, 2), r)
+        allvel[nw:nw + nm] = vel
+        allmat = np.full(self.capacity, -1, np.int32)
+        allmat[:nw] = 0
+        allmat[nw:nw + nm] = mat
+        self.pos.from_numpy(allpos)
+        self.vel.from_numpy(allvel)
+        self.mat.from_numpy(allmat)
+        self.mat_rho.from_numpy(np.asarray(mat_rho, r))
+        self.mat_mu.from_numpy(np.asarray(mat_mu, r))
+        rho = np.zeros(self.capacity, r)
+        mu = np.zeros(self.capacity, r)
+        rho[nw:nw + nm] = np.asarray(mat_rho)[mat]
+        mu[nw:nw + nm] = np.asarray(mat_mu)[mat]
+        self.rho.from_numpy(rho)
+        self.mu.from_numpy(mu)
+        if nw:
+            self.wall_normal.from_numpy(np.asarray(wall_normal, r))
+            self.wall_depth.from_numpy(np.asarray(wall_depth, r))
+            self.wall_layer.from_numpy(np.asarray(wall_layer, np.int32))
+        self.n = nw + nm
+
+    def moving_arrays(self):
+        """Host copies of the moving particles (for output; never called inside the step loop)."""
+        s = slice(self.n_wall, self.n)
+        mat = self.mat.to_numpy()[s]
+        alive = mat >= 0
+        return {"position": self.pos.to_numpy()[s][alive], "velocity": self.vel.to_numpy()[s][alive],
+                "pressure": self.p.to_numpy()[s][alive], "material": mat[alive],
+                "viscosity": self.mu.to_numpy()[s][alive]}
+
+    def wall_positions(self):
+        return self.pos.to_numpy()[: self.n_wall]
+
+    def compact(self):
+        """Close the gaps left by removed particles (host side, at output times)."""
+        s = slice(self.n_wall, self.n)
+        mat = self.mat.to_numpy()
+        alive = mat[s] >= 0
+        if alive.all():
+            return
+        keep = np.concatenate([np.arange(self.n_wall), self.n_wall + np.nonzero(alive)[0]])
+        for name in ("pos", "vel", "rho", "mu", "nd", "p", "q", "wdist", "mat", "wnear", "acc", "dvel"):
+            arr = getattr(self, name)
+            data = arr.to_numpy()
+            packed = data[keep]
+            data[: len(keep)] = packed
+            if name == "mat":
+                data[len(keep):] = -1
+            arr.from_numpy(data)
+        self.n = len(keep)

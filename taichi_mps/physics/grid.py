@@ -1,0 +1,133 @@
+"""Cell-list neighbour search by counting sort, with a blocked prefix scan that runs on every backend.
+
+Cells are at least the largest kernel support plus a margin for the motion within one step, so the
+3 x 3 stencil around a particle's cell holds all its neighbours at the predicted positions too. The
+stencil is clamped at the grid edges and wrapped along x when the domain is periodic. Taichi's
+PrefixSumExecutor is CUDA/Vulkan-only, hence the scan here: per-block sums in parallel, a short serial
+scan of the block sums, then per-block exclusive scans in parallel.
+"""
+import math
+
+import numpy as np
+import taichi as ti
+
+SCAN_BLOCK = 256
+
+GridInfo = ti.types.struct(origin=ti.math.vec2, inv_h=ti.math.vec2, ncx=ti.i32, ncy=ti.i32,
+                           period=float, periodic=ti.i32)
+
+VecArr = ti.types.ndarray(dtype=ti.math.vec2, ndim=1)
+Arr = ti.types.ndarray(ndim=1)
+
+
+@ti.func
+def cell_of(g: GridInfo, x):
+    c = ti.cast(ti.floor((x - g.origin) * g.inv_h), ti.i32)
+    if g.periodic:
+        c.x = (c.x % g.ncx + g.ncx) % g.ncx
+    return ti.math.clamp(c, ti.math.ivec2(0, 0), ti.math.ivec2(g.ncx - 1, g.ncy - 1))
+
+
+@ti.func
+def stencil_cell(g: GridInfo, c, s):
+    """Linear index of the s-th (0..8) cell of the 3 x 3 stencil around cell c, or -1 off the grid."""
+    cx = c.x + s % 3 - 1
+    cy = c.y + s // 3 - 1
+    if g.periodic:
+        cx = (cx + g.ncx) % g.ncx
+    out = -1
+    if 0 <= cx < g.ncx and 0 <= cy < g.ncy:
+        out = cx + g.ncx * cy
+    return out
+
+
+@ti.func
+def min_image(g: GridInfo, d):
+    """Separation vector, wrapped to the nearest periodic image along x."""
+    if g.periodic:
+        d.x -= g.period * ti.round(d.x / g.period)
+    return d
+
+
+@ti.kernel
+def _count(g: GridInfo, pos: VecArr, mat: Arr, n: ti.i32, cell: Arr, rank: Arr, count: Arr):
+    for c in range(count.shape[0]):
+        count[c] = 0
+    for i in range(n):
+        if mat[i] >= 0:
+            cc = cell_of(g, pos[i])
+            k = cc.x + g.ncx * cc.y
+            cell[i] = k
+            rank[i] = ti.atomic_add(count[k], 1)
+        else:
+            cell[i] = -1
+
+
+@ti.kernel
+def exclusive_scan(count: Arr, start: Arr, block: Arr, ncell: ti.i32):
+    """start[k] = sum of count[0..k-1]; start[ncell] = total."""
+    nb = (ncell + SCAN_BLOCK - 1) // SCAN_BLOCK
+    for b in range(nb):
+        s = 0
+        for k in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, ncell)):
+            s += count[k]
+        block[b] = s
+    ti.loop_config(serialize=True)
+    for b in range(1):
+        acc = 0
+        for k in range(nb):
+            s = block[k]
+            block[k] = acc
+            acc += s
+        start[ncell] = acc
+    for b in range(nb):
+        s = block[b]
+        for k in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, ncell)):
+            start[k] = s
+            s += count[k]
+
+
+@ti.kernel
+def _place(n: ti.i32, cell: Arr, rank: Arr, start: Arr, order: Arr):
+    for i in range(n):
+        if cell[i] >= 0:
+            order[start[cell[i]] + rank[i]] = i
+
+
+class CellGrid:
+    """Cell list over a fixed box; `build` sorts particle indices by cell (`order`, `start`)."""
+
+    def __init__(self, lo, hi, cell_size, capacity, periodic_x=False, period_range=None):
+        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+        if periodic_x:
+            x0, x1 = period_range
+            ncx = max(3, int(math.floor((x1 - x0) / cell_size)))
+            hx = (x1 - x0) / ncx
+            lo[0] = x0
+        else:
+            lo[0] -= cell_size
+            ncx = int(math.ceil((hi[0] + cell_size - lo[0]) / cell_size))
+            hx = cell_size
+        lo[1] -= cell_size
+        ncy = int(math.ceil((hi[1] + cell_size - lo[1]) / cell_size))
+        if ncx * ncy > 50_000_000:
+            raise MemoryError(f"cell grid of {ncx} x {ncy} cells is too large")
+        self.ncell = ncx * ncy
+        self.info = GridInfo(origin=ti.math.vec2(*lo), inv_h=ti.math.vec2(1.0 / hx, 1.0 / cell_size),
+                             ncx=ncx, ncy=ncy, period=float(period_range[1] - period_range[0])
+                             if periodic_x else 1.0, periodic=int(periodic_x))
+        self.shape = (ncx, ncy)
+        self.cell = ti.ndarray(ti.i32, capacity)
+        self.rank = ti.ndarray(ti.i32, capacity)
+        self.order = ti.ndarray(ti.i32, capacity)
+        self.count = ti.ndarray(ti.i32, self.ncell)
+        self.start = ti.ndarray(ti.i32, self.ncell + 1)
+        self.block = ti.ndarray(ti.i32, (self.ncell + SCAN_BLOCK - 1) // SCAN_BLOCK)
+
+    def build(self, pos, mat, n):
+        _count(self.info, pos, mat, n, self.cell, self.rank, self.count)
+        exclusive_scan(self.count, self.start, self.block, self.ncell)
+        _place(n, self.cell, self.rank, self.start, self.order)
+
+    def bytes_per_particle(self):
+        return 12

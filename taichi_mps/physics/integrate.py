@@ -1,0 +1,81 @@
+"""Time integration of WC-MPS: the predictor-corrector of Shakibaeinia & Jin and the time-step limits.
+
+Per step (simulation.py keeps the order):
+  predictor   u* = u^n + dt (viscous + gravity),   r* = r^n + dt u*
+  pressure    n*, p^{n+1} at r* (eq 3-4)
+  corrector   u^{n+1} = u* + u',   r^{n+1} = r* + dt u'   with u' = -dt grad p / rho (eq 5-6)
+The corrector also keeps every particle at least `clearance` in front of the nearest wall face (it
+can never cross one), wraps x-periodic domains, removes particles leaving the domain, and reduces the
+largest speed and acceleration for the next time step and the divergence check.
+"""
+import math
+
+import taichi as ti
+
+from .grid import Arr, GridInfo, VecArr, min_image
+from .params import StepParams
+
+STAT_SPEED, STAT_ACCEL, STAT_BAD, STAT_REMOVED, STAT_CLAMPED = 0, 1, 2, 3, 4
+
+
+@ti.kernel
+def predict(nw: ti.i32, n: ti.i32, dt: float, pos: VecArr, vel: VecArr, acc: VecArr, mat: Arr):
+    for i in range(nw, n):
+        if mat[i] >= 0:
+            u = vel[i] + dt * acc[i]
+            vel[i] = u
+            pos[i] += dt * u
+
+
+@ti.kernel
+def correct(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, pos: VecArr, vel: VecArr, acc: VecArr,
+            dvel: VecArr, mat: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr, stats: Arr):
+    stats[STAT_SPEED] = 0.0
+    stats[STAT_ACCEL] = 0.0
+    stats[STAT_BAD] = 0.0
+    stats[STAT_CLAMPED] = 0.0
+    for i in range(nw, n):
+        if mat[i] < 0:
+            continue
+        du = dvel[i]
+        u = vel[i] + du
+        x = pos[i] + P.dt * du
+        jw = wnear[i]
+        if jw >= 0:
+            nrm = wall_normal[jw]
+            dist = min_image(g, x - pos[jw]).dot(nrm) - wall_depth[jw]
+            if dist < P.clearance:
+                x += (P.clearance - dist) * nrm
+                vn = u.dot(nrm)
+                if vn < 0.0:
+                    u -= vn * nrm
+                ti.atomic_add(stats[STAT_CLAMPED], 1.0)
+        if g.periodic:
+            x0 = P.dmin.x
+            x.x = x0 + (x.x - x0) - g.period * ti.floor((x.x - x0) / g.period)
+        speed = u.norm()
+        a = (acc[i] + du / P.dt).norm()
+        if not (speed < 1e30 and a < 1e30):      # NaN or inf
+            ti.atomic_add(stats[STAT_BAD], 1.0)
+        if x.x < P.dmin.x or x.y < P.dmin.y or x.x > P.dmax.x or x.y > P.dmax.y:
+            mat[i] = -1
+            ti.atomic_add(stats[STAT_REMOVED], 1.0)
+        else:
+            ti.atomic_max(stats[STAT_SPEED], speed)
+            ti.atomic_max(stats[STAT_ACCEL], a)
+        vel[i] = u
+        pos[i] = x
+
+
+def time_step_limits(l0, c0, umax, amax, rho_min, mu_max, cfg):
+    """The candidate time steps [s] by name; the run takes the smallest (docs/method.md)."""
+    lim = {"acoustic": cfg["courant"] * l0 / c0}
+    if umax > 0:
+        lim["velocity"] = cfg["velocity_courant"] * l0 / umax
+    if mu_max > 0:
+        lim["viscous"] = cfg["viscous_number"] * rho_min * l0 * l0 / mu_max
+    if amax > 0:
+        lim["acceleration"] = cfg["acceleration_number"] * math.sqrt(l0 / amax)
+    if cfg.get("max_time_step"):
+        lim["maximum"] = cfg["max_time_step"]
+    return lim

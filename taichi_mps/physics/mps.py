@@ -1,0 +1,84 @@
+"""MPS operators on particles (Shakibaeinia & Jin, eqs 4-7), as Taichi functions and test kernels.
+
+- number density   n_i = sum_j w(r_ij)                                           (eq 4)
+- gradient         <grad phi>_i = d/n0 sum_j (phi_j - phi_hat_i) r_ij / |r_ij|^2 w_ij   (eq 5)
+  with phi_hat_i the minimum of phi over i and its neighbours (eq 6) for the pressure,
+  or phi_hat_i = phi_i for the consistent form
+- Laplacian        <lap phi>_i = 2d/(lambda n0) sum_j (phi_j - phi_i) w_ij               (eq 7)
+
+The solver passes (pressure.py, viscosity.py) fuse these sums; the kernels here evaluate each operator
+alone, so they can be checked on lattices where the exact answer is known.
+"""
+import taichi as ti
+
+from .grid import Arr, GridInfo, VecArr, cell_of, min_image, stencil_cell
+from .kernel import weight
+from .params import DIM
+
+
+@ti.func
+def gradient_term(d, r2, w):
+    """r_ij / |r_ij|^2 w_ij: the vector weight of one neighbour in eq 5."""
+    return d * (w / r2)
+
+
+@ti.kernel
+def number_density(g: GridInfo, pos: VecArr, mat: Arr, n: ti.i32, start: Arr, order: Arr, re: float,
+                   out: Arr):
+    for i in range(n):
+        xi = pos[i]
+        c = cell_of(g, xi)
+        acc = 0.0
+        for s in range(9):
+            cc = stencil_cell(g, c, s)
+            if cc >= 0:
+                for k in range(start[cc], start[cc + 1]):
+                    j = order[k]
+                    if j != i:
+                        d = min_image(g, pos[j] - xi)
+                        acc += weight(d.norm(), re)
+        out[i] = acc
+
+
+@ti.kernel
+def gradient(g: GridInfo, pos: VecArr, mat: Arr, n: ti.i32, start: Arr, order: Arr, re: float, n0: float,
+             phi: Arr, use_min: ti.i32, out: VecArr):
+    for i in range(n):
+        xi = pos[i]
+        c = cell_of(g, xi)
+        a = ti.math.vec2(0.0, 0.0)
+        b = ti.math.vec2(0.0, 0.0)
+        lo = phi[i]
+        for s in range(9):
+            cc = stencil_cell(g, c, s)
+            if cc >= 0:
+                for k in range(start[cc], start[cc + 1]):
+                    j = order[k]
+                    if j != i:
+                        d = min_image(g, pos[j] - xi)
+                        r2 = d.dot(d)
+                        if r2 < re * re and r2 > 0.0:
+                            e = gradient_term(d, r2, weight(ti.sqrt(r2), re))
+                            a += phi[j] * e
+                            b += e
+                            lo = ti.min(lo, phi[j])
+        hat = lo if use_min else phi[i]
+        out[i] = DIM / n0 * (a - hat * b)
+
+
+@ti.kernel
+def laplacian(g: GridInfo, pos: VecArr, mat: Arr, n: ti.i32, start: Arr, order: Arr, re: float, n0: float,
+              lam: float, phi: Arr, out: Arr):
+    for i in range(n):
+        xi = pos[i]
+        c = cell_of(g, xi)
+        acc = 0.0
+        for s in range(9):
+            cc = stencil_cell(g, c, s)
+            if cc >= 0:
+                for k in range(start[cc], start[cc + 1]):
+                    j = order[k]
+                    if j != i:
+                        d = min_image(g, pos[j] - xi)
+                        acc += (phi[j] - phi[i]) * weight(d.norm(), re)
+        out[i] = 2.0 * DIM / (lam * n0) * acc

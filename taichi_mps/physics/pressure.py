@@ -1,0 +1,139 @@
+"""Number density, pressure and the pressure-gradient correction of WC-MPS (eqs 3-6).
+
+Three passes per step, at the predicted positions r*:
+1. `density_pressure`: n_i (eq 4), p_i from the Tait equation (eq 3), and the artificial bulk-viscous
+   pressure q_i = -alpha rho_i c0 l0 div(u*)_i, which damps compression waves and particle-scale noise
+   but vanishes in shear flow and on a lattice at rest. It also finds each particle's nearest wall
+   particle, used by the no-slip extrapolation and the wall-face guard.
+2. `wall_pressure`: wall and dummy particles take the pressure of the fluid around them, extrapolated
+   hydrostatically (p_w = sum_f (p_f + rho_f g.(r_w - r_f)) w / sum_f w), so the gradient near a wall
+   sees a full, consistent neighbourhood.
+3. `pressure_correction`: u' = -dt grad(p)/rho_i with eq 5 and p_hat = min over i and its neighbours
+   (eq 6), divided by the particle's own density; plus -dt grad(q)/rho_i and the pairwise collision
+   (Lee et al. 2011) of particles closer than `coll_dist` that approach each other.
+"""
+import taichi as ti
+
+from .eos import tait_pressure
+from .grid import Arr, GridInfo, VecArr, cell_of, min_image, stencil_cell
+from .kernel import weight
+from .mps import gradient_term
+from .params import DIM, StepParams
+
+
+@ti.kernel
+def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
+                     pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, wall_layer: Arr,
+                     nd: Arr, p: Arr, q: Arr, wdist: Arr, wnear: Arr):
+    re2 = P.re_n * P.re_n
+    reach = ti.max(P.re_n, P.re_l)
+    for i in range(nw, n):
+        if mat[i] < 0:
+            continue
+        xi = pos[i]
+        ui = vel[i]
+        c = cell_of(g, xi)
+        ni = 0.0
+        div = 0.0
+        dw = reach
+        jw = -1
+        for s in range(9):
+            cc = stencil_cell(g, c, s)
+            if cc >= 0:
+                for k in range(start[cc], start[cc + 1]):
+                    j = order[k]
+                    if j == i:
+                        continue
+                    d = min_image(g, pos[j] - xi)
+                    r2 = d.dot(d)
+                    if r2 < re2 and r2 > 0.0:
+                        w = weight(ti.sqrt(r2), P.re_n)
+                        ni += w
+                        div += (vel[j] - ui).dot(d) * (w / r2)
+                    if j < nw and wall_layer[j] == 0:
+                        r = ti.sqrt(r2)
+                        if r < dw:
+                            dw = r
+                            jw = j
+        nd[i] = ni
+        p[i] = tait_pressure(ni, P.n0, rho[i], P.c0, P.gamma)
+        q[i] = -P.bulk * rho[i] * P.c0 * P.l0 * (DIM / P.n0) * div
+        wdist[i] = dw
+        wnear[i] = jw
+
+
+@ti.kernel
+def wall_pressure(g: GridInfo, P: StepParams, nw: ti.i32, start: Arr, order: Arr, pos: VecArr,
+                  mat: Arr, rho: Arr, p: Arr, q: Arr):
+    re2 = P.re_n * P.re_n
+    for iw in range(nw):
+        xw = pos[iw]
+        c = cell_of(g, xw)
+        sw = 0.0
+        sp = 0.0
+        sq = 0.0
+        for s in range(9):
+            cc = stencil_cell(g, c, s)
+            if cc >= 0:
+                for k in range(start[cc], start[cc + 1]):
+                    j = order[k]
+                    if j < nw:
+                        continue
+                    d = min_image(g, xw - pos[j])
+                    r2 = d.dot(d)
+                    if r2 < re2:
+                        w = weight(ti.sqrt(r2), P.re_n)
+                        sw += w
+                        sp += (p[j] + rho[j] * P.gravity.dot(d)) * w
+                        sq += q[j] * w
+        pw = 0.0
+        qw = 0.0
+        if sw > 0.0:
+            pw = ti.max(sp / sw, 0.0)
+            qw = sq / sw
+        p[iw] = pw
+        q[iw] = qw
+
+
+@ti.kernel
+def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
+                        pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, p: Arr, q: Arr, dvel: VecArr):
+    re2 = P.re_n * P.re_n
+    cd2 = P.coll_dist * P.coll_dist
+    for i in range(nw, n):
+        if mat[i] < 0:
+            continue
+        xi = pos[i]
+        ui = vel[i]
+        c = cell_of(g, xi)
+        a = ti.math.vec2(0.0, 0.0)
+        b = ti.math.vec2(0.0, 0.0)
+        gq = ti.math.vec2(0.0, 0.0)
+        coll = ti.math.vec2(0.0, 0.0)
+        phat = p[i]
+        qi = q[i]
+        for s in range(9):
+            cc = stencil_cell(g, c, s)
+            if cc >= 0:
+                for k in range(start[cc], start[cc + 1]):
+                    j = order[k]
+                    if j == i:
+                        continue
+                    d = min_image(g, pos[j] - xi)
+                    r2 = d.dot(d)
+                    if r2 < re2 and r2 > 0.0:
+                        e = gradient_term(d, r2, weight(ti.sqrt(r2), P.re_n))
+                        a += p[j] * e
+                        b += e
+                        gq += (q[j] - qi) * e
+                        phat = ti.min(phat, p[j])
+                        if r2 < cd2:
+                            r = ti.sqrt(r2)
+                            vn = (vel[j] - ui).dot(d) / r
+                            if vn < 0.0:
+                                share = 1.0
+                                if j >= nw:
+                                    share = rho[j] / (rho[i] + rho[j])
+                                coll += (1.0 + P.restitution) * share * vn * d / r
+        grad = DIM / P.n0 * (a - phat * b + gq)
+        dvel[i] = -P.dt * grad / rho[i] + coll

@@ -1,0 +1,58 @@
+"""The viscous term of the predictor: (1/rho_i) div(mu grad u) by the MPS Laplacian (eq 7) with the
+harmonic mean mu_ij = 2 mu_i mu_j / (mu_i + mu_j) of the two viscosities (eq 8), the multiphase force
+at a viscosity jump.
+
+No-slip walls: a wall or dummy particle j at depth s_j behind the face takes the velocity
+u_j = -(s_j / d_i) u_i for the fluid particle i at distance d_i in front of it (Morris et al. 1997),
+so the velocity interpolated between them vanishes at the wall face, half a spacing in front of the
+wall particle centres, not at the centres themselves. Free-slip walls contribute nothing.
+"""
+import taichi as ti
+
+from .grid import Arr, GridInfo, VecArr, cell_of, min_image, stencil_cell
+from .kernel import weight
+from .params import DIM, StepParams
+
+MIN_FACE_DISTANCE = 0.25   # of l0: the no-slip extrapolation never divides by less
+
+
+@ti.kernel
+def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
+                         pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, mu: Arr, wnear: Arr,
+                         wall_normal: VecArr, wall_depth: Arr, acc: VecArr):
+    re2 = P.re_l * P.re_l
+    coef = 2.0 * DIM / (P.lam * P.n0_lap)
+    for i in range(nw, n):
+        if mat[i] < 0:
+            continue
+        xi = pos[i]
+        ui = vel[i]
+        mui = mu[i]
+        di = P.re_l
+        jw = wnear[i]
+        if jw >= 0:
+            di = min_image(g, xi - pos[jw]).dot(wall_normal[jw]) - wall_depth[jw]
+        di = ti.max(di, MIN_FACE_DISTANCE * P.l0)
+        c = cell_of(g, xi)
+        lap = ti.math.vec2(0.0, 0.0)
+        for s in range(9):
+            cc = stencil_cell(g, c, s)
+            if cc >= 0:
+                for k in range(start[cc], start[cc + 1]):
+                    j = order[k]
+                    if j == i:
+                        continue
+                    d = min_image(g, pos[j] - xi)
+                    r2 = d.dot(d)
+                    if r2 < re2:
+                        w = weight(ti.sqrt(r2), P.re_l)
+                        if j >= nw:
+                            if mat[j] >= 0:
+                                muj = mu[j]
+                                mij = 0.0
+                                if mui + muj > 0.0:
+                                    mij = 2.0 * mui * muj / (mui + muj)
+                                lap += mij * (vel[j] - ui) * w
+                        elif P.no_slip:
+                            lap -= mui * (1.0 + wall_depth[j] / di) * ui * w
+        acc[i] = coef * lap / rho[i] + P.gravity

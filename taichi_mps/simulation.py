@@ -1,0 +1,160 @@
+"""The simulation: owns the particle state and the cell grid, and is the one place that knows the order
+of a WC-MPS step (see physics/integrate.py for the scheme)."""
+import math
+import time
+
+import numpy as np
+
+from .errors import Diverged
+from .physics import integrate, pressure, viscosity
+from .physics.eos import GAMMA
+from .physics.fields import ParticleState
+from .physics.grid import CellGrid
+from .physics.initial import default_sound_speed, hydrostatic_positions
+from .physics.kernel import lattice_constants
+from .physics.params import StepParams
+
+CELL_MARGIN = 0.5       # of l0: motion allowed within one step on a grid built at its start
+CLEARANCE = 0.1         # of l0: least distance a particle keeps from a wall face
+
+
+class Simulation:
+    def __init__(self, scene, particles, extra_capacity=0):
+        self.scene = scene
+        self.particles = particles
+        cfg = scene.solver
+        self.cfg = cfg
+        l0 = scene.spacing
+        self.l0 = l0
+        self.re_n = cfg["support_radius"] * l0
+        self.re_l = cfg["laplacian_radius"] * l0
+        self.n0, _ = lattice_constants(cfg["support_radius"])
+        self.n0_lap, lam = lattice_constants(cfg["laplacian_radius"])
+        self.lam = lam * l0 * l0
+        self.c0 = cfg["sound_speed"] or default_sound_speed(scene, particles)
+        names = particles.material_names
+        mats = [scene.materials[m] for m in names]
+        self.mat_rho = np.array([m["density"] for m in mats])
+        self.mat_mu = np.array([m["viscosity"] for m in mats])
+        self.gravity = np.array(scene.gravity, float)
+        self.dmin, self.dmax = particles.domain_min, particles.domain_max
+
+        pos = particles.position
+        if cfg["start"] == "hydrostatic" and len(pos):
+            pos = hydrostatic_positions(pos, self.mat_rho[particles.material], l0, self.gravity[1], self.c0)
+        nw = len(particles.wall_position)
+        self.capacity = nw + len(pos) + int(extra_capacity)
+        self.state = ParticleState(self.capacity, nw, len(names))
+        self.state.upload(particles.wall_position, particles.wall_normal, particles.wall_depth,
+                          particles.wall_layer, pos, particles.velocity, particles.material,
+                          self.mat_rho, self.mat_mu)
+        lo = np.minimum(self.dmin, particles.wall_position.min(axis=0) if nw else self.dmin)
+        hi = np.maximum(self.dmax, particles.wall_position.max(axis=0) if nw else self.dmax)
+        self.grid = CellGrid(lo, hi, max(self.re_n, self.re_l) + CELL_MARGIN * l0, self.capacity,
+                             particles.periodic_x, (self.dmin[0], self.dmax[0]))
+        self.time = 0.0
+        self.steps = 0
+        self.removed = 0
+        self.limit_steps = {}
+        self.umax = float(np.linalg.norm(particles.velocity, axis=1).max()) if len(pos) else 0.0
+        self.amax = float(np.linalg.norm(self.gravity))
+        self.max_mach = 0.0
+        self.step_seconds = 0.0
+        self.first_step_seconds = 0.0
+        self.refresh()
+
+    # ------------------------------------------------------------ the step
+
+    def params(self, dt):
+        import taichi as ti
+        c = self.cfg
+        return StepParams(l0=self.l0, re_n=self.re_n, re_l=self.re_l, n0=self.n0, n0_lap=self.n0_lap,
+                          lam=self.lam, c0=self.c0, gamma=GAMMA, bulk=c["bulk_viscosity"],
+                          coll_dist=c["collision_distance"] * self.l0, restitution=c["restitution"],
+                          gravity=ti.math.vec2(*self.gravity), no_slip=int(c["wall_slip"] == "no-slip"),
+                          dt=dt, dmin=ti.math.vec2(*self.dmin), dmax=ti.math.vec2(*self.dmax),
+                          clearance=CLEARANCE * self.l0)
+
+    def time_step(self):
+        lim = integrate.time_step_limits(self.l0, self.c0, self.umax, self.amax, self.mat_rho.min(),
+                                         self.mat_mu.max(), self.cfg)
+        name = min(lim, key=lim.get)
+        return lim[name], name
+
+    def step(self, dt_cap=math.inf):
+        """Advance one step of at most dt_cap; returns the step taken."""
+        dt, name = self.time_step()
+        if dt_cap < dt:
+            dt, name = dt_cap, "output"
+        self.limit_steps[name] = self.limit_steps.get(name, 0) + 1
+        t0 = time.perf_counter()
+        s, g, P = self.state, self.grid, self.params(dt)
+        nw, n = s.n_wall, s.n
+        g.build(s.pos, s.mat, n)
+        viscosity.viscous_acceleration(g.info, P, nw, n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
+                                       s.mu, s.wnear, s.wall_normal, s.wall_depth, s.acc)
+        integrate.predict(nw, n, dt, s.pos, s.vel, s.acc, s.mat)
+        self._pressure(P)
+        pressure.pressure_correction(g.info, P, nw, n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
+                                     s.p, s.q, s.dvel)
+        integrate.correct(g.info, P, nw, n, s.pos, s.vel, s.acc, s.dvel, s.mat, s.wnear, s.wall_normal,
+                          s.wall_depth, s.stats)
+        st = s.stats.to_numpy()
+        elapsed = time.perf_counter() - t0
+        self.step_seconds += elapsed
+        if self.steps == 0:
+            self.first_step_seconds = elapsed
+        self.time += dt
+        self.steps += 1
+        self.umax, self.amax = float(st[integrate.STAT_SPEED]), float(st[integrate.STAT_ACCEL])
+        self.removed = int(round(st[integrate.STAT_REMOVED]))
+        self.max_mach = max(self.max_mach, self.umax / self.c0)
+        if st[integrate.STAT_BAD] > 0 or self.umax > self.cfg["divergence_speed"] * self.c0:
+            raise Diverged(self.diagnose(int(st[integrate.STAT_BAD])))
+        return dt
+
+    def _pressure(self, P):
+        s, g = self.state, self.grid
+        pressure.density_pressure(g.info, P, s.n_wall, s.n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
+                                  s.wall_layer, s.nd, s.p, s.q, s.wdist, s.wnear)
+        pressure.wall_pressure(g.info, P, s.n_wall, g.start, g.order, s.pos, s.mat, s.rho, s.p, s.q)
+
+    def refresh(self):
+        """Number density and pressure at the current positions (before the first step)."""
+        self.grid.build(self.state.pos, self.state.mat, self.state.n)
+        self._pressure(self.params(0.0))
+
+    def compact(self):
+        self.state.compact()
+
+    # ------------------------------------------------------------ reporting
+
+    @property
+    def fluid_count(self):
+        return int((self.state.mat.to_numpy()[self.state.n_wall:self.state.n] >= 0).sum())
+
+    def diagnose(self, bad):
+        """When, where and what to change, for a run that blew up."""
+        a = self.state.moving_arrays()
+        speed = np.linalg.norm(a["velocity"], axis=1)
+        nonfinite = ~np.isfinite(speed) | ~np.all(np.isfinite(a["position"]), axis=1)
+        k = int(np.nonzero(nonfinite)[0][0]) if nonfinite.any() else int(np.nanargmax(speed))
+        name = self.particles.material_names[a["material"][k]] if a["material"][k] >= 0 else "?"
+        x, y = a["position"][k]
+        what = "NaN or infinite velocity" if bad else f"speed {speed[k]:.3g} m/s above " \
+               f"{self.cfg['divergence_speed']:g} c0 = {self.cfg['divergence_speed'] * self.c0:.3g} m/s"
+        causes = []
+        if self.max_mach > 0.1:
+            causes.append(f"the flow reached {self.max_mach:.2f} c0, above the weakly-compressible limit "
+                          f"0.1 c0: raise solver.sound_speed (now {self.c0:.3g} m/s)")
+        if np.isfinite([x, y]).all() and self.wall_distance_of([x, y]) < 0.5 * self.l0:
+            causes.append("the particle was pressed against a wall: refine scene.spacing near it, or "
+                          "lower solver.courant")
+        causes.append(f"a time step too large for the forces: lower solver.courant (now "
+                      f"{self.cfg['courant']:g}) or solver.acceleration_number")
+        return (f"diverged at t = {self.time:.6g} s (step {self.steps}): {what} for a {name} particle at "
+                f"({x:.4g}, {y:.4g}) m. Likely: " + "; or ".join(causes) + ".")
+
+    def wall_distance_of(self, x):
+        d = self.particles.face_distance(np.asarray([x]))
+        return float(d[0]) if len(d) else math.inf
