@@ -166,8 +166,10 @@ def check(scene):
 def run(scene, args):
     from .runner import run_scene
     if args.end_time is not None:
-        if not args.end_time > 0:
-            raise SceneError(scene.path, "--end-time", f"{args.end_time:g} is not positive", "T > 0 s")
+        from .scene.load import _value
+        from .scene.schema import SCENE
+        # validated like scene.end_time in the file (finite, within the schema's range)
+        args.end_time = _value(SCENE.keys["end_time"], args.end_time, "--end-time", scene.path)
         scene.scene["end_time"] = args.end_time
         scene.output["every"] = min(scene.output["every"], args.end_time)
     out = Path(args.out) if args.out else Path("out") / scene.path.stem

@@ -11,7 +11,7 @@ from .physics.eos import GAMMA
 from .physics.fields import ParticleState
 from .physics.grid import CellGrid
 from .physics.initial import default_sound_speed, hydrostatic_positions
-from .physics.kernel import lattice_constants
+from .physics.kernel import lattice_constants, vertical_compression_gain
 from .physics.params import StepParams
 
 CELL_MARGIN = 0.5       # of l0: motion allowed within one step on a grid built at its start
@@ -41,7 +41,9 @@ class Simulation:
 
         pos = particles.position
         if cfg["start"] == "hydrostatic" and len(pos):
-            pos = hydrostatic_positions(pos, self.mat_rho[particles.material], l0, self.gravity[1], self.c0)
+            gain = vertical_compression_gain(cfg["support_radius"])
+            pos = hydrostatic_positions(pos, self.mat_rho[particles.material], l0, self.gravity[1], self.c0,
+                                        gain)
         nw = len(particles.wall_position)
         self.capacity = nw + len(pos) + int(extra_capacity)
         self.state = ParticleState(self.capacity, nw, len(names))
@@ -70,6 +72,7 @@ class Simulation:
         c = self.cfg
         return StepParams(l0=self.l0, re_n=self.re_n, re_l=self.re_l, n0=self.n0, n0_lap=self.n0_lap,
                           lam=self.lam, c0=self.c0, gamma=GAMMA, bulk=c["bulk_viscosity"],
+                          hyper=c["hyperviscosity"] * self.c0 * self.l0 ** 3,
                           coll_dist=c["collision_distance"] * self.l0, restitution=c["restitution"],
                           gravity=ti.math.vec2(*self.gravity), no_slip=int(c["wall_slip"] == "no-slip"),
                           dt=dt, dmin=ti.math.vec2(*self.dmin), dmax=ti.math.vec2(*self.dmax),
@@ -92,7 +95,8 @@ class Simulation:
         nw, n = s.n_wall, s.n
         g.build(s.pos, s.mat, n)
         viscosity.viscous_acceleration(g.info, P, nw, n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
-                                       s.mu, s.wnear, s.wall_normal, s.wall_depth, s.acc)
+                                       s.mu, s.wnear, s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc)
+        s.lap, s.lap_next = s.lap_next, s.lap
         integrate.predict(nw, n, dt, s.pos, s.vel, s.acc, s.mat)
         self._pressure(P)
         pressure.pressure_correction(g.info, P, nw, n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,

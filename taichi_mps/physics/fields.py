@@ -27,6 +27,7 @@ class ParticleState:
         vec = lambda: ti.Vector.ndarray(2, real, cap)
         sca = lambda: ti.ndarray(real, cap)
         self.pos, self.vel, self.acc, self.dvel = vec(), vec(), vec(), vec()
+        self.lap, self.lap_next = vec(), vec()     # lap(u) of this and the next step (swapped)
         self.rho, self.mu, self.nd, self.p, self.q, self.wdist = (sca() for _ in range(6))
         self.mat = ti.ndarray(ti.i32, cap)
         self.wnear = ti.ndarray(ti.i32, cap)
@@ -44,7 +45,7 @@ class ParticleState:
 
     def bytes_per_particle(self):
         b = 8 if self.real == ti.f64 else 4
-        return 4 * 2 * b + 6 * b + 2 * 4
+        return 6 * 2 * b + 6 * b + 2 * 4
 
     def upload(self, wall_pos, wall_normal, wall_depth, wall_layer, pos, vel, mat, mat_rho, mat_mu):
         nw, nm = len(wall_pos), len(pos)
@@ -97,7 +98,7 @@ class ParticleState:
         if alive.all():
             return
         keep = np.concatenate([np.arange(self.n_wall), self.n_wall + np.nonzero(alive)[0]])
-        for name in ("pos", "vel", "rho", "mu", "nd", "p", "q", "wdist", "mat", "wnear", "acc", "dvel"):
+        for name in ("pos", "vel", "rho", "mu", "nd", "p", "q", "wdist", "mat", "wnear", "acc", "dvel", "lap", "lap_next"):
             arr = getattr(self, name)
             data = arr.to_numpy()
             packed = data[keep]

@@ -31,9 +31,10 @@ def default_sound_speed(scene, particles):
     return c0 if c0 > 0 else None
 
 
-def hydrostatic_positions(pos, density, l0, gravity_y, c0, gamma=GAMMA):
+def hydrostatic_positions(pos, density, l0, gravity_y, c0, gain=1.0, gamma=GAMMA):
     """Compress each lattice column (contiguous runs of particles) so that eq 3 gives p = weight
-    above; the bottom of each run stays put. Only for gravity along -y; otherwise a copy of pos."""
+    above; the bottom of each run stays put. ``gain`` is d(n/n0)/d(strain) of the lattice
+    (kernel.vertical_compression_gain). Only for gravity along -y; otherwise a copy of pos."""
     pos = np.array(pos, float)
     if gravity_y >= 0 or len(pos) == 0:
         return pos
@@ -46,12 +47,12 @@ def hydrostatic_positions(pos, density, l0, gravity_y, c0, gamma=GAMMA):
         end = start
         while end + 1 < len(order) and col[order[end + 1]] == col[order[start]]:
             end += 1
-        _compress_column(order[start:end + 1], pos, out, density, l0, g, c0, gamma)
+        _compress_column(order[start:end + 1], pos, out, density, l0, g, c0, gain, gamma)
         start = end + 1
     return out
 
 
-def _compress_column(idx, pos, out, density, l0, g, c0, gamma):
+def _compress_column(idx, pos, out, density, l0, g, c0, gain, gamma):
     y = pos[idx, 1]
     runs = np.split(np.arange(len(idx)), np.nonzero(np.diff(-y) > 1.5 * l0)[0] + 1)
     for run in runs:
@@ -59,7 +60,7 @@ def _compress_column(idx, pos, out, density, l0, g, c0, gamma):
         weight = density[ids] * g * l0
         p = np.cumsum(weight) - 0.5 * weight           # pressure at each particle centre
         ratio = compression_for_pressure(p, density[ids], c0, gamma)
-        dy = l0 / ratio
+        dy = l0 / (1.0 + (ratio - 1.0) / gain)
         bottom = pos[ids[-1], 1] - 0.5 * l0
         # from the bottom up: each particle sits at the middle of its compressed layer
         up = dy[::-1]

@@ -41,3 +41,16 @@ def lattice_constants(ratio):
             n0 += w
             r2w += r * r * w
     return n0, r2w / n0
+
+
+def vertical_compression_gain(ratio, eps=1e-5):
+    """d(n/n0)/d(eps) when the lattice is compressed along y by 1 + eps: with a compact kernel on a
+    lattice this differs from the continuum value 1, so the hydrostatic start uses it."""
+    reach = int(math.ceil(ratio)) + 2
+    n0, _ = lattice_constants(ratio)
+    n = 0.0
+    for i in range(-reach, reach + 1):
+        for j in range(-reach, reach + 1):
+            if i or j:
+                n += weight_np(math.hypot(i, j / (1.0 + eps)), ratio)
+    return (n / n0 - 1.0) / eps

@@ -13,6 +13,7 @@ StepParams = ti.types.struct(
     c0=float,            # speed of sound [m/s]
     gamma=float,         # Tait exponent
     bulk=float,          # artificial bulk viscosity coefficient alpha
+    hyper=float,         # hyperviscosity nu4 = alpha4 c0 l0^3 [m^4/s]
     coll_dist=float,     # pairwise collision distance [m]
     restitution=float,   # collision restitution
     gravity=ti.math.vec2,

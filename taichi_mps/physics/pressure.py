@@ -9,8 +9,11 @@ Three passes per step, at the predicted positions r*:
    hydrostatically (p_w = sum_f (p_f + rho_f g.(r_w - r_f)) w / sum_f w), so the gradient near a wall
    sees a full, consistent neighbourhood.
 3. `pressure_correction`: u' = -dt grad(p)/rho_i with eq 5 and p_hat = min over i and its neighbours
-   (eq 6), divided by the particle's own density; plus -dt grad(q)/rho_i and the pairwise collision
-   (Lee et al. 2011) of particles closer than `coll_dist` that approach each other.
+   (eq 6), divided by the particle's own density; plus the bulk-viscous force, and the pairwise
+   collision (Lee et al. 2011) of particles closer than `coll_dist` that approach each other.
+   The bulk-viscous force uses d/n0 sum_j (q_i + q_j) r_ij/r^2 w, the exact negative adjoint of the
+   divergence of pass 1 (wall particles carry q = 0), so it can only remove kinetic energy:
+   sum_i u_i . F_i = -alpha c0 l0 sum_i rho_i (div u)_i^2 <= 0.
 """
 import taichi as ti
 
@@ -71,7 +74,6 @@ def wall_pressure(g: GridInfo, P: StepParams, nw: ti.i32, start: Arr, order: Arr
         c = cell_of(g, xw)
         sw = 0.0
         sp = 0.0
-        sq = 0.0
         for s in range(9):
             cc = stencil_cell(g, c, s)
             if cc >= 0:
@@ -85,14 +87,11 @@ def wall_pressure(g: GridInfo, P: StepParams, nw: ti.i32, start: Arr, order: Arr
                         w = weight(ti.sqrt(r2), P.re_n)
                         sw += w
                         sp += (p[j] + rho[j] * P.gravity.dot(d)) * w
-                        sq += q[j] * w
         pw = 0.0
-        qw = 0.0
         if sw > 0.0:
             pw = ti.max(sp / sw, 0.0)
-            qw = sq / sw
         p[iw] = pw
-        q[iw] = qw
+        q[iw] = 0.0
 
 
 @ti.kernel
@@ -125,7 +124,7 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start
                         e = gradient_term(d, r2, weight(ti.sqrt(r2), P.re_n))
                         a += p[j] * e
                         b += e
-                        gq += (q[j] - qi) * e
+                        gq += (q[j] + qi) * e
                         phat = ti.min(phat, p[j])
                         if r2 < cd2:
                             r = ti.sqrt(r2)

@@ -6,6 +6,12 @@ No-slip walls: a wall or dummy particle j at depth s_j behind the face takes the
 u_j = -(s_j / d_i) u_i for the fluid particle i at distance d_i in front of it (Morris et al. 1997),
 so the velocity interpolated between them vanishes at the wall face, half a spacing in front of the
 wall particle centres, not at the centres themselves. Free-slip walls contribute nothing.
+
+Noise damping: WC-MPS with the minimum-pressure gradient (eq 6) is not energy-conserving, and a tank
+at rest slowly fills with particle-scale velocity noise. The predictor therefore adds a
+hyperviscosity -nu4 lap(lap u), nu4 = alpha4 c0 l0^3, with lap(u) taken from the previous step
+(double-buffered): it damps a disturbance of wavelength 4 l0 at about 15 alpha4 c0/l0 but vanishes
+for uniform, linear and quadratic velocity fields, so shear and Poiseuille flows feel nothing of it.
 """
 import taichi as ti
 
@@ -19,7 +25,8 @@ MIN_FACE_DISTANCE = 0.25   # of l0: the no-slip extrapolation never divides by l
 @ti.kernel
 def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
                          pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, mu: Arr, wnear: Arr,
-                         wall_normal: VecArr, wall_depth: Arr, acc: VecArr):
+                         wall_normal: VecArr, wall_depth: Arr, lap_old: VecArr, lap_new: VecArr,
+                         acc: VecArr):
     re2 = P.re_l * P.re_l
     coef = 2.0 * DIM / (P.lam * P.n0_lap)
     for i in range(nw, n):
@@ -35,6 +42,9 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, star
         di = ti.max(di, MIN_FACE_DISTANCE * P.l0)
         c = cell_of(g, xi)
         lap = ti.math.vec2(0.0, 0.0)
+        plain = ti.math.vec2(0.0, 0.0)
+        hyper = ti.math.vec2(0.0, 0.0)
+        li = lap_old[i]
         for s in range(9):
             cc = stencil_cell(g, c, s)
             if cc >= 0:
@@ -53,6 +63,11 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, star
                                 if mui + muj > 0.0:
                                     mij = 2.0 * mui * muj / (mui + muj)
                                 lap += mij * (vel[j] - ui) * w
+                                plain += (vel[j] - ui) * w
+                                hyper += (lap_old[j] - li) * w
                         elif P.no_slip:
-                            lap -= mui * (1.0 + wall_depth[j] / di) * ui * w
-        acc[i] = coef * lap / rho[i] + P.gravity
+                            beta = 1.0 + wall_depth[j] / di
+                            lap -= mui * beta * ui * w
+                            plain -= beta * ui * w
+        lap_new[i] = coef * plain
+        acc[i] = coef * lap / rho[i] - P.hyper * coef * hyper + P.gravity

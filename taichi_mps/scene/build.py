@@ -236,9 +236,14 @@ def _two_sided(points, l0, layers):
 
 def _place(chain, closed, l0, layers, solid):
     """Rows of wall particles (k + 1/2) l0 to the right of each face, corner blocks at the joints
-    where the solid is on the outside of the turn, clipped to the solid and de-duplicated."""
+    where the solid is on the outside of the turn, clipped to the solid and de-duplicated.
+
+    A row particle is kept only where its own face is the nearest one (up to round-off): past a
+    sharp joint, or near the end cap of a thin wall, the rows of the other face fill the place, so
+    no wall particle sits on or near another face. Corner-block particles keep half a spacing from
+    every face (a block can reach through a thin wall)."""
     segs = chain_segments(chain, closed)
-    out = []
+    out, own = [], []
     for a, b in segs:
         length = float(np.linalg.norm(b - a))
         t = (b - a) / length
@@ -248,6 +253,7 @@ def _place(chain, closed, l0, layers, solid):
         s = (np.arange(m) + 0.5) * ds
         for k in range(layers):
             out.append(a + s[:, None] * t + (k + 0.5) * l0 * nr)
+            own.append(np.full(m, (k + 0.5) * l0))
     joints = range(len(segs)) if closed else range(1, len(segs))
     for k in joints:
         (a1, b1), (a2, b2) = segs[k - 1], segs[k]
@@ -257,8 +263,11 @@ def _place(chain, closed, l0, layers, solid):
             g = (np.arange(layers) + 0.5) * l0
             gi, gj = np.meshgrid(g, g, indexing="ij")
             out.append(a2 + gi.reshape(-1, 1) * n1 + gj.reshape(-1, 1) * n2)
-    pts = np.concatenate(out)
-    pts = pts[solid(pts)]
+            own.append(np.full(layers * layers, 0.5 * l0))
+    pts, own = np.concatenate(out), np.concatenate(own)
+    inside = solid(pts)
+    pts, own = pts[inside], own[inside]
+    pts = pts[nearest_on_segments(pts, segs)[0] >= own - EPS * l0]
     pts = pts[prune_close(pts, 0.5 * l0)]
     return Wall(faces=segs, solid=solid, particles=pts)
 
