@@ -56,7 +56,7 @@ def run_scene(scene, particles, out_dir, arch="cpu", video=True, quiet=False):
                                             refresh=False)
             sim.time = target
             if sim.removed:
-                sim.compact()
+                sim.reorder()
             _output(out, probes, sim)
             out.run_json(_info(info, sim, wall_clock, fluid_steps))
     except Diverged as e:

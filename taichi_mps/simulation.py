@@ -9,13 +9,15 @@ from .errors import Diverged
 from .physics import integrate, pressure, viscosity
 from .physics.eos import GAMMA
 from .physics.fields import ParticleState
-from .physics.grid import CellGrid
+from .physics.grid import REACH, CellGrid
 from .physics.initial import default_sound_speed, hydrostatic_positions
 from .physics.kernel import lattice_constants, vertical_compression_gain
 from .physics.params import StepParams
+from .physics.rheology import BINGHAM, material_tables
 
 CELL_MARGIN = 0.5       # of l0: motion allowed within one step on a grid built at its start
 CLEARANCE = 0.1         # of l0: least distance a particle keeps from a wall face
+REORDER_EVERY = 16      # steps between sorting the particles by cell (memory locality; drops removed)
 
 
 class Simulation:
@@ -35,7 +37,8 @@ class Simulation:
         names = particles.material_names
         mats = [scene.materials[m] for m in names]
         self.mat_rho = np.array([m["density"] for m in mats])
-        self.mat_mu = np.array([m["viscosity"] for m in mats])
+        self.rheology = material_tables(mats)
+        self.mu_max = float(self.rheology[4].max())
         self.gravity = np.array(scene.gravity, float)
         self.dmin, self.dmax = particles.domain_min, particles.domain_max
 
@@ -49,10 +52,10 @@ class Simulation:
         self.state = ParticleState(self.capacity, nw, len(names))
         self.state.upload(particles.wall_position, particles.wall_normal, particles.wall_depth,
                           particles.wall_layer, pos, particles.velocity, particles.material,
-                          self.mat_rho, self.mat_mu)
+                          self.mat_rho, self.rheology)
         lo = np.minimum(self.dmin, particles.wall_position.min(axis=0) if nw else self.dmin)
         hi = np.maximum(self.dmax, particles.wall_position.max(axis=0) if nw else self.dmax)
-        self.grid = CellGrid(lo, hi, max(self.re_n, self.re_l) + CELL_MARGIN * l0, self.capacity,
+        self.grid = CellGrid(lo, hi, (max(self.re_n, self.re_l) + CELL_MARGIN * l0) / REACH, self.capacity,
                              particles.periodic_x, (self.dmin[0], self.dmax[0]))
         self.time = 0.0
         self.steps = 0
@@ -75,12 +78,13 @@ class Simulation:
                           hyper=c["hyperviscosity"] * self.c0 * self.l0 ** 3,
                           coll_dist=c["collision_distance"] * self.l0, restitution=c["restitution"],
                           gravity=ti.math.vec2(*self.gravity), no_slip=int(c["wall_slip"] == "no-slip"),
+                          yield_stress=int((self.rheology[0] == BINGHAM).any()),
                           dt=dt, dmin=ti.math.vec2(*self.dmin), dmax=ti.math.vec2(*self.dmax),
                           clearance=CLEARANCE * self.l0)
 
     def time_step(self):
         lim = integrate.time_step_limits(self.l0, self.c0, self.umax, self.amax, self.mat_rho.min(),
-                                         self.mat_mu.max(), self.cfg)
+                                         self.mu_max, self.cfg)
         name = min(lim, key=lim.get)
         return lim[name], name
 
@@ -92,6 +96,8 @@ class Simulation:
         self.limit_steps[name] = self.limit_steps.get(name, 0) + 1
         t0 = time.perf_counter()
         s, g, P = self.state, self.grid, self.params(dt)
+        if self.steps % REORDER_EVERY == 0:
+            self.reorder()
         nw, n = s.n_wall, s.n
         g.build(s.pos, s.mat, n)
         viscosity.viscous_acceleration(g.info, P, nw, n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
@@ -120,7 +126,8 @@ class Simulation:
     def _pressure(self, P):
         s, g = self.state, self.grid
         pressure.density_pressure(g.info, P, s.n_wall, s.n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
-                                  s.wall_layer, s.nd, s.p, s.q, s.wdist, s.wnear)
+                                  s.wall_layer, s.nd, s.p, s.q, s.wdist, s.wnear, s.mu, s.mat_kind,
+                                  s.mat_mu, s.mat_coh, s.mat_tan, s.mat_cap)
         pressure.wall_pressure(g.info, P, s.n_wall, g.start, g.order, s.pos, s.mat, s.rho, s.p, s.q)
 
     def refresh(self):
@@ -128,8 +135,12 @@ class Simulation:
         self.grid.build(self.state.pos, self.state.mat, self.state.n)
         self._pressure(self.params(0.0))
 
-    def compact(self):
-        self.state.compact()
+    def reorder(self):
+        """Sort the moving particles by cell (and drop removed ones); kernels only, no host copy
+        but the one live count."""
+        s = self.state
+        self.grid.build(s.pos, s.mat, s.n, first=s.n_wall)
+        s.reorder(self.grid.order, self.grid.live_count())
 
     # ------------------------------------------------------------ reporting
 

@@ -1,14 +1,34 @@
 """Particle state as a struct of Taichi ndarrays with preallocated capacity.
 
 Layout: wall and dummy particles occupy indices [0, n_wall) and never move; moving particles follow
-in [n_wall, n). A removed particle keeps its slot with material -1 until `compact` runs (at output
-times, never inside the step loop). Ndarrays (not fields) are passed to kernels so each kernel
+in [n_wall, n). A removed particle keeps its slot with material -1 until `reorder` sorts the live
+particles by cell (every few steps, in kernels) and drops it. Ndarrays (not fields) are passed to kernels so each kernel
 compiles once per process, whatever the number of scenes run in it.
 """
 import numpy as np
 import taichi as ti
 
 STATS = 8           # per-step reductions read back by the host: see integrate.STAT_*
+PER_PARTICLE = ("pos", "vel", "acc", "dvel", "lap", "lap_next", "rho", "mu", "nd", "p", "q", "wdist",
+                "mat", "wnear")
+
+
+VECTORS = ("pos", "vel", "acc", "dvel", "lap", "lap_next")
+
+
+@ti.kernel
+def _mark_removed(mat: ti.types.ndarray(), a: ti.i32, b: ti.i32):
+    for i in range(a, b):
+        mat[i] = -1
+
+
+@ti.kernel
+def _gather(src: ti.types.ndarray(), tmp: ti.types.ndarray(), order: ti.types.ndarray(), nw: ti.i32,
+            m: ti.i32):
+    for k in range(m):
+        tmp[k] = src[order[k]]
+    for k in range(m):
+        src[nw + k] = tmp[k]
 
 
 def real_type():
@@ -35,8 +55,10 @@ class ParticleState:
         self.wall_normal = ti.Vector.ndarray(2, real, nw)
         self.wall_depth = ti.ndarray(real, nw)
         self.wall_layer = ti.ndarray(ti.i32, nw)
-        self.mat_rho = ti.ndarray(real, max(1, n_materials))
-        self.mat_mu = ti.ndarray(real, max(1, n_materials))
+        k = max(1, n_materials)
+        self.mat_rho, self.mat_mu = ti.ndarray(real, k), ti.ndarray(real, k)
+        self.mat_coh, self.mat_tan, self.mat_cap = ti.ndarray(real, k), ti.ndarray(real, k), ti.ndarray(real, k)
+        self.mat_kind = ti.ndarray(ti.i32, k)
         self.stats = ti.ndarray(real, STATS)
 
     @property
@@ -47,7 +69,9 @@ class ParticleState:
         b = 8 if self.real == ti.f64 else 4
         return 6 * 2 * b + 6 * b + 2 * 4
 
-    def upload(self, wall_pos, wall_normal, wall_depth, wall_layer, pos, vel, mat, mat_rho, mat_mu):
+    def upload(self, wall_pos, wall_normal, wall_depth, wall_layer, pos, vel, mat, mat_rho, rheology):
+        """Fill the arrays; ``rheology`` is rheology.material_tables(...)."""
+        kind, mat_mu, coh, tan_phi, cap = rheology
         nw, nm = len(wall_pos), len(pos)
         if nw != self.n_wall:
             raise ValueError("wall count differs from the allocation")
@@ -66,6 +90,10 @@ class ParticleState:
         self.mat.from_numpy(allmat)
         self.mat_rho.from_numpy(np.asarray(mat_rho, r))
         self.mat_mu.from_numpy(np.asarray(mat_mu, r))
+        self.mat_coh.from_numpy(np.asarray(coh, r))
+        self.mat_tan.from_numpy(np.asarray(tan_phi, r))
+        self.mat_cap.from_numpy(np.asarray(cap, r))
+        self.mat_kind.from_numpy(np.asarray(kind, np.int32))
         rho = np.zeros(self.capacity, r)
         mu = np.zeros(self.capacity, r)
         rho[nw:nw + nm] = np.asarray(mat_rho)[mat]
@@ -78,6 +106,21 @@ class ParticleState:
             self.wall_layer.from_numpy(np.asarray(wall_layer, np.int32))
         self.n = nw + nm
 
+    def reorder(self, order, live):
+        """Move the live moving particles into the slots nw, nw + 1, ... in the order given (by cell,
+        from CellGrid.build(first=n_wall)): neighbours then sit close in memory, and removed particles
+        are dropped."""
+        if not hasattr(self, "_tmp"):
+            cap = self.capacity
+            self._tmp = {"vec": ti.Vector.ndarray(2, self.real, cap), "real": ti.ndarray(self.real, cap),
+                         "int": ti.ndarray(ti.i32, cap)}
+        for name in PER_PARTICLE:
+            kind = "int" if name in ("mat", "wnear") else "vec" if name in VECTORS else "real"
+            _gather(getattr(self, name), self._tmp[kind], order, self.n_wall, live)
+        if self.n > self.n_wall + live:
+            _mark_removed(self.mat, self.n_wall + live, self.n)
+        self.n = self.n_wall + live
+
     def moving_arrays(self):
         """Host copies of the moving particles (for output; never called inside the step loop)."""
         s = slice(self.n_wall, self.n)
@@ -89,21 +132,3 @@ class ParticleState:
 
     def wall_positions(self):
         return self.pos.to_numpy()[: self.n_wall]
-
-    def compact(self):
-        """Close the gaps left by removed particles (host side, at output times)."""
-        s = slice(self.n_wall, self.n)
-        mat = self.mat.to_numpy()
-        alive = mat[s] >= 0
-        if alive.all():
-            return
-        keep = np.concatenate([np.arange(self.n_wall), self.n_wall + np.nonzero(alive)[0]])
-        for name in ("pos", "vel", "rho", "mu", "nd", "p", "q", "wdist", "mat", "wnear", "acc", "dvel", "lap", "lap_next"):
-            arr = getattr(self, name)
-            data = arr.to_numpy()
-            packed = data[keep]
-            data[: len(keep)] = packed
-            if name == "mat":
-                data[len(keep):] = -1
-            arr.from_numpy(data)
-        self.n = len(keep)

@@ -1,7 +1,8 @@
 """Cell-list neighbour search by counting sort, with a blocked prefix scan that runs on every backend.
 
-Cells are at least the largest kernel support plus a margin for the motion within one step, so the
-3 x 3 stencil around a particle's cell holds all its neighbours at the predicted positions too. The
+Cells are half the largest kernel support plus a margin for the motion within one step, so the
+5 x 5 block around a particle's cell holds all its neighbours at the predicted positions too (81
+candidate places per particle against 117 for 3 x 3 cells of a whole support). The
 stencil is clamped at the grid edges and wrapped along x when the domain is periodic. Taichi's
 PrefixSumExecutor is CUDA/Vulkan-only, hence the scan here: per-block sums in parallel, a short serial
 scan of the block sums, then per-block exclusive scans in parallel.
@@ -12,6 +13,8 @@ import numpy as np
 import taichi as ti
 
 SCAN_BLOCK = 256
+REACH = 2                       # cells of half the support: a 5 x 5 block holds every neighbour
+SPANS = 2 * (2 * REACH + 1)     # neighbour_span ranges per particle
 
 GridInfo = ti.types.struct(origin=ti.math.vec2, inv_h=ti.math.vec2, ncx=ti.i32, ncy=ti.i32,
                            period=float, periodic=ti.i32)
@@ -29,16 +32,45 @@ def cell_of(g: GridInfo, x):
 
 
 @ti.func
-def stencil_cell(g: GridInfo, c, s):
-    """Linear index of the s-th (0..8) cell of the 3 x 3 stencil around cell c, or -1 off the grid."""
-    cx = c.x + s % 3 - 1
-    cy = c.y + s // 3 - 1
-    if g.periodic:
-        cx = (cx + g.ncx) % g.ncx
-    out = -1
-    if 0 <= cx < g.ncx and 0 <= cy < g.ncy:
-        out = cx + g.ncx * cy
-    return out
+def neighbour_span(g: GridInfo, c, s, start: ti.template()):
+    """The s-th (0 <= s < SPANS) contiguous range [x, y) of sorted particle slots around cell c.
+
+    Cells of one grid row are consecutive in the sorted order, so the REACH x REACH block around c is
+    one range per row (two where a periodic row wraps); empty ranges come back as (0, 0)."""
+    dy = s // 2 - REACH
+    part = s % 2
+    cy = c.y + dy
+    lo = c.x - REACH
+    hi = c.x + REACH
+    span = ti.math.ivec2(0, 0)
+    if 0 <= cy < g.ncy:
+        a = -1
+        b = -1
+        if not g.periodic:
+            if part == 0:
+                a = ti.max(lo, 0)
+                b = ti.min(hi, g.ncx - 1)
+        elif lo < 0:
+            if part == 0:
+                a = 0
+                b = hi
+            else:
+                a = lo + g.ncx
+                b = g.ncx - 1
+        elif hi >= g.ncx:
+            if part == 0:
+                a = lo
+                b = g.ncx - 1
+            else:
+                a = 0
+                b = hi - g.ncx
+        elif part == 0:
+            a = lo
+            b = hi
+        if a >= 0:
+            row = g.ncx * cy
+            span = ti.math.ivec2(start[row + a], start[row + b + 1])
+    return span
 
 
 @ti.func
@@ -50,11 +82,12 @@ def min_image(g: GridInfo, d):
 
 
 @ti.kernel
-def _count(g: GridInfo, pos: VecArr, mat: Arr, n: ti.i32, cell: Arr, rank: Arr, count: Arr):
+def _count(g: GridInfo, pos: VecArr, mat: Arr, first: ti.i32, n: ti.i32, cell: Arr, rank: Arr,
+           count: Arr):
     for c in range(count.shape[0]):
         count[c] = 0
     for i in range(n):
-        if mat[i] >= 0:
+        if i >= first and mat[i] >= 0:
             cc = cell_of(g, pos[i])
             k = cc.x + g.ncx * cc.y
             cell[i] = k
@@ -101,7 +134,7 @@ class CellGrid:
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
         if periodic_x:
             x0, x1 = period_range
-            ncx = max(3, int(math.floor((x1 - x0) / cell_size)))
+            ncx = max(2 * REACH + 1, int(math.floor((x1 - x0) / cell_size)))
             hx = (x1 - x0) / ncx
             lo[0] = x0
         else:
@@ -124,10 +157,14 @@ class CellGrid:
         self.start = ti.ndarray(ti.i32, self.ncell + 1)
         self.block = ti.ndarray(ti.i32, (self.ncell + SCAN_BLOCK - 1) // SCAN_BLOCK)
 
-    def build(self, pos, mat, n):
-        _count(self.info, pos, mat, n, self.cell, self.rank, self.count)
+    def build(self, pos, mat, n, first=0):
+        """Sort the live particles of [first, n) by cell: ``order[start[c]:start[c + 1]]``."""
+        _count(self.info, pos, mat, first, n, self.cell, self.rank, self.count)
         exclusive_scan(self.count, self.start, self.block, self.ncell)
         _place(n, self.cell, self.rank, self.start, self.order)
+
+    def live_count(self):
+        return int(self.start[self.ncell])
 
     def bytes_per_particle(self):
         return 12

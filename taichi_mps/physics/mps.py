@@ -11,7 +11,7 @@ alone, so they can be checked on lattices where the exact answer is known.
 """
 import taichi as ti
 
-from .grid import Arr, GridInfo, VecArr, cell_of, min_image, stencil_cell
+from .grid import SPANS, Arr, GridInfo, VecArr, cell_of, min_image, neighbour_span
 from .kernel import weight
 from .params import DIM
 
@@ -29,10 +29,10 @@ def number_density(g: GridInfo, pos: VecArr, mat: Arr, n: ti.i32, start: Arr, or
         xi = pos[i]
         c = cell_of(g, xi)
         acc = 0.0
-        for s in range(9):
-            cc = stencil_cell(g, c, s)
-            if cc >= 0:
-                for k in range(start[cc], start[cc + 1]):
+        for s in range(SPANS):
+            span = neighbour_span(g, c, s, start)
+            if span.y > span.x:
+                for k in range(span.x, span.y):
                     j = order[k]
                     if j != i:
                         d = min_image(g, pos[j] - xi)
@@ -49,10 +49,10 @@ def gradient(g: GridInfo, pos: VecArr, mat: Arr, n: ti.i32, start: Arr, order: A
         a = ti.math.vec2(0.0, 0.0)
         b = ti.math.vec2(0.0, 0.0)
         lo = phi[i]
-        for s in range(9):
-            cc = stencil_cell(g, c, s)
-            if cc >= 0:
-                for k in range(start[cc], start[cc + 1]):
+        for s in range(SPANS):
+            span = neighbour_span(g, c, s, start)
+            if span.y > span.x:
+                for k in range(span.x, span.y):
                     j = order[k]
                     if j != i:
                         d = min_image(g, pos[j] - xi)
@@ -73,10 +73,10 @@ def laplacian(g: GridInfo, pos: VecArr, mat: Arr, n: ti.i32, start: Arr, order: 
         xi = pos[i]
         c = cell_of(g, xi)
         acc = 0.0
-        for s in range(9):
-            cc = stencil_cell(g, c, s)
-            if cc >= 0:
-                for k in range(start[cc], start[cc + 1]):
+        for s in range(SPANS):
+            span = neighbour_span(g, c, s, start)
+            if span.y > span.x:
+                for k in range(span.x, span.y):
                     j = order[k]
                     if j != i:
                         d = min_image(g, pos[j] - xi)

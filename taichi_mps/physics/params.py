@@ -18,6 +18,7 @@ StepParams = ti.types.struct(
     restitution=float,   # collision restitution
     gravity=ti.math.vec2,
     no_slip=ti.i32,
+    yield_stress=ti.i32,  # 1 when a material is a Bingham plastic (the velocity gradient is needed)
     dt=float,            # time step [s]
     dmin=ti.math.vec2,   # domain
     dmax=ti.math.vec2,

@@ -3,8 +3,9 @@
 Three passes per step, at the predicted positions r*:
 1. `density_pressure`: n_i (eq 4), p_i from the Tait equation (eq 3), and the artificial bulk-viscous
    pressure q_i = -alpha rho_i c0 l0 div(u*)_i, which damps compression waves and particle-scale noise
-   but vanishes in shear flow and on a lattice at rest. It also finds each particle's nearest wall
-   particle, used by the no-slip extrapolation and the wall-face guard.
+   but vanishes in shear flow and on a lattice at rest. It also takes the velocity gradient for the
+   apparent viscosity (rheology.py) and finds each particle's nearest wall particle, used by the
+   no-slip extrapolation and the wall-face guard.
 2. `wall_pressure`: wall and dummy particles take the pressure of the fluid around them, extrapolated
    hydrostatically (p_w = sum_f (p_f + rho_f g.(r_w - r_f)) w / sum_f w), so the gradient near a wall
    sees a full, consistent neighbourhood.
@@ -18,16 +19,18 @@ Three passes per step, at the predicted positions r*:
 import taichi as ti
 
 from .eos import tait_pressure
-from .grid import Arr, GridInfo, VecArr, cell_of, min_image, stencil_cell
+from .grid import SPANS, Arr, GridInfo, VecArr, cell_of, min_image, neighbour_span
 from .kernel import weight
 from .mps import gradient_term
 from .params import DIM, StepParams
+from .rheology import apparent_viscosity
 
 
 @ti.kernel
 def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
                      pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, wall_layer: Arr,
-                     nd: Arr, p: Arr, q: Arr, wdist: Arr, wnear: Arr):
+                     nd: Arr, p: Arr, q: Arr, wdist: Arr, wnear: Arr, mu: Arr, mat_kind: Arr,
+                     mat_mu: Arr, mat_coh: Arr, mat_tan: Arr, mat_cap: Arr):
     re2 = P.re_n * P.re_n
     reach = ti.max(P.re_n, P.re_l)
     for i in range(nw, n):
@@ -38,12 +41,13 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: A
         c = cell_of(g, xi)
         ni = 0.0
         div = 0.0
+        grad_u = ti.math.mat2(0.0)
         dw = reach
         jw = -1
-        for s in range(9):
-            cc = stencil_cell(g, c, s)
-            if cc >= 0:
-                for k in range(start[cc], start[cc + 1]):
+        for s in range(SPANS):
+            span = neighbour_span(g, c, s, start)
+            if span.y > span.x:
+                for k in range(span.x, span.y):
                     j = order[k]
                     if j == i:
                         continue
@@ -52,14 +56,22 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: A
                     if r2 < re2 and r2 > 0.0:
                         w = weight(ti.sqrt(r2), P.re_n)
                         ni += w
-                        div += (vel[j] - ui).dot(d) * (w / r2)
+                        du = vel[j] - ui
+                        div += du.dot(d) * (w / r2)
+                        if P.yield_stress:
+                            grad_u += du.outer_product(d) * (w / r2)
                     if j < nw and wall_layer[j] == 0:
                         r = ti.sqrt(r2)
                         if r < dw:
                             dw = r
                             jw = j
         nd[i] = ni
-        p[i] = tait_pressure(ni, P.n0, rho[i], P.c0, P.gamma)
+        pi = tait_pressure(ni, P.n0, rho[i], P.c0, P.gamma)
+        p[i] = pi
+        m = mat[i]
+        if P.yield_stress:
+            mu[i] = apparent_viscosity(mat_kind[m], mat_mu[m], mat_coh[m], mat_tan[m], mat_cap[m], pi,
+                                       DIM / P.n0 * grad_u)
         q[i] = -P.bulk * rho[i] * P.c0 * P.l0 * (DIM / P.n0) * div
         wdist[i] = dw
         wnear[i] = jw
@@ -74,10 +86,10 @@ def wall_pressure(g: GridInfo, P: StepParams, nw: ti.i32, start: Arr, order: Arr
         c = cell_of(g, xw)
         sw = 0.0
         sp = 0.0
-        for s in range(9):
-            cc = stencil_cell(g, c, s)
-            if cc >= 0:
-                for k in range(start[cc], start[cc + 1]):
+        for s in range(SPANS):
+            span = neighbour_span(g, c, s, start)
+            if span.y > span.x:
+                for k in range(span.x, span.y):
                     j = order[k]
                     if j < nw:
                         continue
@@ -111,10 +123,10 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start
         coll = ti.math.vec2(0.0, 0.0)
         phat = p[i]
         qi = q[i]
-        for s in range(9):
-            cc = stencil_cell(g, c, s)
-            if cc >= 0:
-                for k in range(start[cc], start[cc + 1]):
+        for s in range(SPANS):
+            span = neighbour_span(g, c, s, start)
+            if span.y > span.x:
+                for k in range(span.x, span.y):
                     j = order[k]
                     if j == i:
                         continue

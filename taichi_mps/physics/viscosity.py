@@ -15,7 +15,7 @@ for uniform, linear and quadratic velocity fields, so shear and Poiseuille flows
 """
 import taichi as ti
 
-from .grid import Arr, GridInfo, VecArr, cell_of, min_image, stencil_cell
+from .grid import SPANS, Arr, GridInfo, VecArr, cell_of, min_image, neighbour_span
 from .kernel import weight
 from .params import DIM, StepParams
 
@@ -45,10 +45,10 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, star
         plain = ti.math.vec2(0.0, 0.0)
         hyper = ti.math.vec2(0.0, 0.0)
         li = lap_old[i]
-        for s in range(9):
-            cc = stencil_cell(g, c, s)
-            if cc >= 0:
-                for k in range(start[cc], start[cc + 1]):
+        for s in range(SPANS):
+            span = neighbour_span(g, c, s, start)
+            if span.y > span.x:
+                for k in range(span.x, span.y):
                     j = order[k]
                     if j == i:
                         continue

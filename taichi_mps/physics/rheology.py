@@ -1,0 +1,40 @@
+"""Apparent viscosity of the materials: Newtonian, or a Bingham plastic with a Mohr-Coulomb yield stress.
+
+Bingham (Shakibaeinia & Jin 2012, eqs 9-12): tau = tau_y + mu_B gamma_dot once yielded, so the
+apparent viscosity is mu = mu_B + tau_y / gamma_dot, regularised by a cap: mu <= max_viscosity.
+Yield stress (Mohr-Coulomb): tau_y = c + p tan(phi), with p the particle's (non-negative) pressure.
+gamma_dot = sqrt(2 D:D) from the strain-rate tensor D = (grad u + grad u^T)/2, grad u taken with the
+MPS gradient (eq 5, consistent form) in the number-density pass.
+The viscous term is explicit, so the time step obeys the viscous limit with max_viscosity.
+"""
+import math
+
+import numpy as np
+import taichi as ti
+
+NEWTONIAN, BINGHAM = 0, 1
+MIN_SHEAR_RATE = 1e-9       # [1/s] below which the yield term is taken at its cap
+
+
+@ti.func
+def apparent_viscosity(kind, mu_b, cohesion, tan_phi, mu_max, p, grad_u):
+    mu = mu_b
+    if kind == BINGHAM:
+        d = 0.5 * (grad_u + grad_u.transpose())
+        rate = ti.sqrt(2.0 * (d * d).sum())
+        tau_y = cohesion + ti.max(p, 0.0) * tan_phi
+        mu = mu_max
+        if rate > MIN_SHEAR_RATE:
+            mu = ti.min(mu_b + tau_y / rate, mu_max)
+    return mu
+
+
+def material_tables(materials):
+    """Per-material arrays (kind, mu_B, c, tan phi, cap) in the order of the scene's materials."""
+    kind = np.array([BINGHAM if m["rheology"] == "bingham" else NEWTONIAN for m in materials], np.int32)
+    mu = np.array([m["viscosity"] for m in materials], float)
+    coh = np.array([m["cohesion"] for m in materials], float)
+    tan_phi = np.array([math.tan(math.radians(m["friction_angle"])) for m in materials], float)
+    cap = np.array([m["max_viscosity"] if m["rheology"] == "bingham" else m["viscosity"]
+                    for m in materials], float)
+    return kind, mu, coh, tan_phi, cap
