@@ -4,9 +4,12 @@ Every file is valid at every moment: probe rows are flushed as they are written,
 replaced atomically (status "running" until the end), and the video is finalised whatever ends the
 run.
 """
+import contextlib
 import csv
 import json
 import os
+import signal
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -46,7 +49,8 @@ class RunOutput:
             self._npz(self.dir / "snapshots" / f"{self.snapshot_index:06d}.npz", arrays, time=time)
             self.snapshot_index += 1
         if self.video is not None:
-            self.video.append(time, arrays)
+            with _ctrl_c_deferred():
+                self.video.append(time, arrays)
 
     def final(self, arrays):
         self._npz(self.dir / "final.npz", arrays)
@@ -76,6 +80,29 @@ class RunOutput:
             self._csv_file.close()
         if self.video is not None:
             self.video.close()
+
+
+@contextlib.contextmanager
+def _ctrl_c_deferred():
+    """Hold a Ctrl-C until the block is done, then raise it. A KeyboardInterrupt raised inside
+    imageio-ffmpeg's frame write makes it kill ffmpeg, which leaves an MP4 without its index
+    (unplayable); raised after the write, the video is closed normally."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    if previous is None:                 # a handler not set from Python: restore the default
+        previous = signal.SIG_DFL
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if caught and previous is not signal.SIG_IGN:
+            if callable(previous):
+                previous(signal.SIGINT, None)
+            else:
+                raise KeyboardInterrupt
 
 
 def _plain(v):

@@ -241,7 +241,8 @@ def _place(chain, closed, l0, layers, solid):
     A row particle is kept only where its own face is the nearest one (up to round-off): past a
     sharp joint, or near the end cap of a thin wall, the rows of the other face fill the place, so
     no wall particle sits on or near another face. Corner-block particles keep half a spacing from
-    every face (a block can reach through a thin wall)."""
+    every face (a block can reach through a thin wall). Where the solid turns inward (a sharp ridge),
+    particles on the bisector at (k + 1/2) l0 from both faces fill the tip the rows leave open."""
     segs = chain_segments(chain, closed)
     out, own = [], []
     for a, b in segs:
@@ -264,6 +265,12 @@ def _place(chain, closed, l0, layers, solid):
             gi, gj = np.meshgrid(g, g, indexing="ij")
             out.append(a2 + gi.reshape(-1, 1) * n1 + gj.reshape(-1, 1) * n2)
             own.append(np.full(layers * layers, 0.5 * l0))
+        elif t1[0] * t2[1] - t1[1] * t2[0] < -1e-9:    # right turn: the rows meet at the bisector
+            bis = -left_normal(t1) - left_normal(t2)
+            half = 0.5 * np.linalg.norm(bis)            # cos of half the turn
+            depth = (np.arange(layers) + 0.5) * l0
+            out.append(a2 + (depth / half)[:, None] * (bis / (2 * half)))
+            own.append(depth)
     pts, own = np.concatenate(out), np.concatenate(own)
     inside = solid(pts)
     pts, own = pts[inside], own[inside]
