@@ -171,7 +171,8 @@ def run(scene, args):
         # validated like scene.end_time in the file (finite, within the schema's range)
         args.end_time = _value(SCENE.keys["end_time"], args.end_time, "--end-time", scene.path)
         scene.scene["end_time"] = args.end_time
-        scene.output["every"] = min(scene.output["every"], args.end_time)
+        scene.output["every"] = args.end_time / 100.0 if scene.every_derived else \
+            min(scene.output["every"], args.end_time)
     out = Path(args.out) if args.out else Path("out") / scene.path.stem
     _writable(out)
     particles = _prepare(scene)

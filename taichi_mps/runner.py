@@ -63,6 +63,9 @@ def run_scene(scene, particles, out_dir, arch="cpu", video=True, quiet=False):
         status, code, message = "diverged", EXIT_DIVERGED, e.diagnosis
     except KeyboardInterrupt:
         status, code, message = "interrupted", EXIT_INTERRUPTED, "interrupted: files written so far are valid"
+    except BaseException as e:     # a defect: record it in run.json, then let it surface
+        status, message = "error", f"internal error: {e.__class__.__name__}: {e}"
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -95,6 +98,7 @@ def _info(info, sim, wall_clock, fluid_steps):
         "wall_seconds": round(time.perf_counter() - wall_clock, 3),
         "particles": {"fluid": sim.fluid_count, "wall": sim.state.n_wall},
         "particles_removed": sim.removed,
+        "particles_emitted": sim.emitters.emitted,
         "particle_steps_per_second": (fluid_steps / stepping) if sim.steps > 1 else 0.0,
         "compile_seconds": round(sim.first_step_seconds, 3),
         "time_step": {"limiting": max(sim.limit_steps, key=sim.limit_steps.get) if sim.limit_steps else None,

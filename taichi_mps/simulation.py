@@ -8,6 +8,7 @@ import numpy as np
 from .errors import Diverged
 from .physics import integrate, pressure, viscosity
 from .physics.eos import GAMMA
+from .physics.emitters import Emitters
 from .physics.fields import ParticleState
 from .physics.grid import REACH, CellGrid
 from .physics.initial import default_sound_speed, hydrostatic_positions
@@ -66,6 +67,9 @@ class Simulation:
         self.max_mach = 0.0
         self.step_seconds = 0.0
         self.first_step_seconds = 0.0
+        self.profile = False
+        self.emitters = Emitters(scene, names)
+        self.phase_seconds = {}
         self.refresh()
 
     # ------------------------------------------------------------ the step
@@ -96,24 +100,33 @@ class Simulation:
         self.limit_steps[name] = self.limit_steps.get(name, 0) + 1
         t0 = time.perf_counter()
         s, g, P = self.state, self.grid, self.params(dt)
+        mark = self._phase_clock()
         if self.steps % REORDER_EVERY == 0:
             self.reorder()
         nw, n = s.n_wall, s.n
         g.build(s.pos, s.mat, n)
+        mark("neighbour search")
         viscosity.viscous_acceleration(g.info, P, nw, n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
                                        s.mu, s.wnear, s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc)
         s.lap, s.lap_next = s.lap_next, s.lap
+        mark("viscosity and rheology")
         integrate.predict(nw, n, dt, s.pos, s.vel, s.acc, s.mat)
+        mark("integration")
         self._pressure(P)
+        mark("number density and pressure")
         pressure.pressure_correction(g.info, P, nw, n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
                                      s.p, s.q, s.dvel)
+        mark("pressure gradient")
         integrate.correct(g.info, P, nw, n, s.pos, s.vel, s.acc, s.dvel, s.mat, s.wnear, s.wall_normal,
                           s.wall_depth, s.stats)
         st = s.stats.to_numpy()
+        mark("integration")
         elapsed = time.perf_counter() - t0
         self.step_seconds += elapsed
         if self.steps == 0:
             self.first_step_seconds = elapsed
+        if self.emitters:
+            self.emitters.emit(s, self.time, dt)
         self.time += dt
         self.steps += 1
         self.umax, self.amax = float(st[integrate.STAT_SPEED]), float(st[integrate.STAT_ACCEL])
@@ -122,6 +135,21 @@ class Simulation:
         if st[integrate.STAT_BAD] > 0 or self.umax > self.cfg["divergence_speed"] * self.c0:
             raise Diverged(self.diagnose(int(st[integrate.STAT_BAD])))
         return dt
+
+    def _phase_clock(self):
+        """With ``self.profile`` set, a function that syncs the device and adds the time since its last
+        call to ``self.phase_seconds[name]`` (for bench/run.py); otherwise a no-op."""
+        if not self.profile:
+            return lambda name: None
+        import taichi as ti
+        last = [time.perf_counter()]
+
+        def mark(name):
+            ti.sync()
+            now = time.perf_counter()
+            self.phase_seconds[name] = self.phase_seconds.get(name, 0.0) + now - last[0]
+            last[0] = now
+        return mark
 
     def _pressure(self, P):
         s, g = self.state, self.grid

@@ -282,7 +282,7 @@ def test_ctrl_c_exits_130_with_valid_files(tmp_path):
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and p.poll() is None:
             probes = out / "probes.csv"
-            if probes.exists() and len(probes.read_text().splitlines()) >= 3:
+            if probes.exists() and len(probes.read_text().splitlines()) >= 4:   # 3 rows: 2 frames done
                 break
             time.sleep(0.05)
         assert p.poll() is None, "the run ended before it was interrupted"

@@ -27,6 +27,7 @@ class Scene:
     emitters: list
     probes: list
     output: dict
+    every_derived: bool = False     # output.every was not given: end_time / 100
 
     @property
     def name(self):
@@ -330,7 +331,8 @@ def _check_semantics(s):
         raise err("domain", "min must be below and left of max", "min < max in x and y")
     if d["periodic"] and d["min"] is None:
         raise err("domain.periodic", "a periodic domain needs its extent", "domain.min and domain.max")
-    if s.output["every"] is None:
+    s.every_derived = s.output["every"] is None
+    if s.every_derived:
         s.output["every"] = s.end_time / 100.0
     if s.output["every"] > s.end_time:
         raise err("output.every", f"{s.output['every']:g} s is longer than the run",

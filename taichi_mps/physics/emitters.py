@@ -1,0 +1,105 @@
+"""Inflow emitters: rows of particles enter through an inlet segment with a set velocity.
+
+A row of round(width / l0) particles, spaced evenly across the inlet, is injected each time the
+inflow has advanced one spacing (every l0 / speed seconds; the fraction of a spacing left over is
+carried to the next row, and a row is placed as far downstream as the inflow has moved since it was
+due). A row is held back while particles from upstream still sit within half a spacing of it, so
+emitted particles never overlap. Capacity is preallocated from the scene (the volume emitted over the
+run), so emission never allocates.
+"""
+import math
+
+import numpy as np
+import taichi as ti
+
+from .grid import Arr, VecArr
+
+
+@ti.kernel
+def _crowded(pos: VecArr, mat: Arr, nw: ti.i32, n: ti.i32, origin: ti.math.vec2, tangent: ti.math.vec2,
+             normal: ti.math.vec2, half_width: float, reach: float, out: Arr) -> ti.i32:
+    """Number of moving particles within the strip the next row will occupy."""
+    out[0] = 0
+    for i in range(nw, n):
+        if mat[i] >= 0:
+            d = pos[i] - origin
+            if ti.abs(d.dot(tangent)) < half_width and -reach < d.dot(normal) < reach:
+                ti.atomic_add(out[0], 1)
+    return out[0]
+
+
+@ti.kernel
+def _emit(pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, mu: Arr, acc: VecArr, dvel: VecArr, lap: VecArr,
+          lap_next: VecArr, p: Arr, wnear: Arr, first: ti.i32, m: ti.i32, origin: ti.math.vec2,
+          step: ti.math.vec2, velocity: ti.math.vec2, material: ti.i32, density: float, viscosity: float):
+    for k in range(m):
+        i = first + k
+        pos[i] = origin + (k + 0.5) * step
+        vel[i] = velocity
+        mat[i] = material
+        rho[i] = density
+        mu[i] = viscosity
+        acc[i] = ti.math.vec2(0.0, 0.0)
+        dvel[i] = ti.math.vec2(0.0, 0.0)
+        lap[i] = ti.math.vec2(0.0, 0.0)
+        lap_next[i] = ti.math.vec2(0.0, 0.0)
+        p[i] = 0.0
+        wnear[i] = -1
+
+
+class Emitters:
+    """The scene's emitters and their carried-over fraction of a row."""
+
+    def __init__(self, scene, material_names):
+        self.l0 = scene.spacing
+        self.items = []
+        for e in scene.emitters:
+            d = np.array(e["direction"], float)
+            d /= np.linalg.norm(d)
+            t = np.array([-d[1], d[0]])
+            m = max(1, round(e["width"] / self.l0))
+            mat = scene.materials[e["material"]]
+            self.items.append({
+                "direction": d, "tangent": t, "count": m, "width": e["width"],
+                "position": np.array(e["position"], float), "speed": e["speed"], "start": e["start"],
+                "stop": math.inf if e["stop"] is None else e["stop"],
+                "material": material_names.index(e["material"]), "density": mat["density"],
+                "viscosity": mat["viscosity"], "advance": self.l0})     # the first row enters at start
+        self.emitted = 0
+        self.refused = 0
+        self._out = ti.ndarray(ti.i32, 1)
+
+    def __bool__(self):
+        return bool(self.items)
+
+    def emit(self, state, t0, dt):
+        """Inject the rows due during [t0, t0 + dt]; returns the particles added."""
+        added = 0
+        for e in self.items:
+            active = min(t0 + dt, e["stop"]) - max(t0, e["start"])
+            if active <= 0:
+                continue
+            e["advance"] += e["speed"] * active
+            while e["advance"] >= self.l0:
+                downstream = e["advance"] - self.l0
+                origin = e["position"] + downstream * e["direction"]
+                corner = origin - 0.5 * e["width"] * e["tangent"]
+                if _crowded(state.pos, state.mat, state.n_wall, state.n, ti.math.vec2(*origin),
+                            ti.math.vec2(*e["tangent"]), ti.math.vec2(*e["direction"]),
+                            0.5 * e["width"], 0.5 * self.l0, self._out) > 0:
+                    e["advance"] = min(e["advance"], self.l0)     # wait for the inlet to clear
+                    break
+                if state.n + e["count"] > state.capacity:
+                    self.refused += e["count"]
+                    e["advance"] -= self.l0
+                    continue
+                u = e["speed"] * e["direction"]
+                _emit(state.pos, state.vel, state.mat, state.rho, state.mu, state.acc, state.dvel,
+                      state.lap, state.lap_next, state.p, state.wnear, state.n, e["count"],
+                      ti.math.vec2(*corner), ti.math.vec2(*(e["tangent"] * e["width"] / e["count"])),
+                      ti.math.vec2(*u), e["material"], e["density"], e["viscosity"])
+                state.n += e["count"]
+                added += e["count"]
+                e["advance"] -= self.l0
+        self.emitted += added
+        return added
