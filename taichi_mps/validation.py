@@ -16,11 +16,11 @@ REFERENCE = Path(__file__).resolve().parent.parent.parent / "shared" / "referenc
 def run(scene_name, out_dir, overrides=()):
     """Run a bundled scene (no video) into out_dir; returns (scene, out_dir)."""
     from .cli import init_taichi
-    from .runner import run_scene
     from .scene.build import build_particles
     from .scene.load import load_scene
     scene = load_scene(SCENES / f"{scene_name}.toml", list(overrides))
     init_taichi("cpu", scene.solver["precision"])
+    from .runner import run_scene
     particles = build_particles(scene)
     code = run_scene(scene, particles, out_dir, video=False, quiet=True)
     if code != 0:
