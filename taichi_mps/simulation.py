@@ -11,6 +11,7 @@ from .physics.eos import GAMMA
 from .physics.emitters import Emitters
 from .physics.fields import ParticleState
 from .physics.grid import REACH, CellGrid
+from .physics.implicit_viscosity import ImplicitViscosity
 from .physics.initial import default_sound_speed, hydrostatic_positions
 from .physics.kernel import lattice_constants, vertical_compression_gain
 from .physics.params import StepParams
@@ -69,6 +70,9 @@ class Simulation:
         self.first_step_seconds = 0.0
         self.profile = False
         self.emitters = Emitters(scene, names)
+        self.implicit = None
+        if self._viscosity_is_implicit():
+            self.implicit = ImplicitViscosity(self.capacity, self.state.real)
         self.phase_seconds = {}
         self.refresh()
 
@@ -82,13 +86,15 @@ class Simulation:
                           hyper=c["hyperviscosity"] * self.c0 * self.l0 ** 3,
                           coll_dist=c["collision_distance"] * self.l0, restitution=c["restitution"],
                           gravity=ti.math.vec2(*self.gravity), no_slip=int(c["wall_slip"] == "no-slip"),
+                          implicit=int(self.implicit is not None),
                           yield_stress=int((self.rheology[0] == BINGHAM).any()),
                           dt=dt, dmin=ti.math.vec2(*self.dmin), dmax=ti.math.vec2(*self.dmax),
                           clearance=CLEARANCE * self.l0)
 
     def time_step(self):
-        lim = integrate.time_step_limits(self.l0, self.c0, self.umax, self.amax, self.mat_rho.min(),
-                                         self.mu_max, self.cfg)
+        mu = 0.0 if self.implicit is not None else self.mu_max
+        lim = integrate.time_step_limits(self.l0, self.c0, self.umax, self.amax, self.mat_rho.min(), mu,
+                                         self.cfg)
         name = min(lim, key=lim.get)
         return lim[name], name
 
@@ -110,8 +116,12 @@ class Simulation:
                                        s.mu, s.wnear, s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc)
         s.lap, s.lap_next = s.lap_next, s.lap
         mark("viscosity and rheology")
-        integrate.predict(nw, n, dt, s.pos, s.vel, s.acc, s.mat)
-        mark("integration")
+        if self.implicit is not None:
+            self.implicit.solve(g, P, s, dt)
+            mark("viscosity and rheology")
+        else:
+            integrate.predict(nw, n, dt, s.pos, s.vel, s.acc, s.mat)
+            mark("integration")
         self._pressure(P)
         mark("number density and pressure")
         pressure.pressure_correction(g.info, P, nw, n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
@@ -135,6 +145,16 @@ class Simulation:
         if st[integrate.STAT_BAD] > 0 or self.umax > self.cfg["divergence_speed"] * self.c0:
             raise Diverged(self.diagnose(int(st[integrate.STAT_BAD])))
         return dt
+
+    def _viscous_is_stiff(self):
+        """True when the explicit viscous limit would be below the acoustic one."""
+        c = self.cfg
+        return c["viscous_number"] * self.mat_rho.min() * self.l0 ** 2 / max(self.mu_max, 1e-300) < \
+            c["courant"] * self.l0 / self.c0
+
+    def _viscosity_is_implicit(self):
+        mode = self.cfg["viscous_solver"]
+        return mode == "implicit" or (mode == "auto" and self._viscous_is_stiff())
 
     def _phase_clock(self):
         """With ``self.profile`` set, a function that syncs the device and adds the time since its last

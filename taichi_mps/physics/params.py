@@ -18,6 +18,7 @@ StepParams = ti.types.struct(
     restitution=float,   # collision restitution
     gravity=ti.math.vec2,
     no_slip=ti.i32,
+    implicit=ti.i32,     # 1: the viscous term is solved implicitly (implicit_viscosity.py)
     yield_stress=ti.i32,  # 1 when a material is a Bingham plastic (the velocity gradient is needed)
     dt=float,            # time step [s]
     dmin=ti.math.vec2,   # domain

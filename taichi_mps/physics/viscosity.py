@@ -70,4 +70,7 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, star
                             lap -= mui * beta * ui * w
                             plain -= beta * ui * w
         lap_new[i] = coef * plain
-        acc[i] = coef * lap / rho[i] - P.hyper * coef * hyper + P.gravity
+        visc = coef * lap / rho[i]
+        if P.implicit:
+            visc = ti.math.vec2(0.0, 0.0)          # solved for in implicit_viscosity.py
+        acc[i] = visc - P.hyper * coef * hyper + P.gravity

@@ -108,6 +108,9 @@ SOLVER = Table("solver", "Numerical method settings; every key has a validated d
                    max=1.0),
     "velocity_courant": Key("float", "Advective Courant number: dt <= velocity_courant l0 / |u|max.",
                             default=0.2, min=0.01, max=0.5),
+    "viscous_solver": Key("str", "Viscous term: explicit, implicit (conjugate gradients), or auto "
+                          "(implicit when the explicit viscous limit is below the acoustic one).",
+                          default="auto", choices=("auto", "explicit", "implicit")),
     "viscous_number": Key("float", "Explicit viscous limit: dt <= viscous_number rho l0^2 / mu.",
                           default=0.1, min=0.01, max=0.5),
     "acceleration_number": Key("float", "Acceleration limit: dt <= acceleration_number sqrt(l0/|a|max).",

@@ -1,0 +1,187 @@
+"""Implicit viscous predictor: a matrix-free, Jacobi-preconditioned conjugate-gradient solve.
+
+Unyielded sand needs an apparent viscosity of 10^3 Pa s or more, and an explicit viscous term then
+needs steps of 10^-7 s. Instead the predictor solves, per velocity component,
+
+    rho_i u*_i + dt K(u*)_i = rho_i (u^n_i + dt (g + f_i)),
+    K(u)_i = 2d/(lambda n0) [ sum_j mu_ij (u_i - u_j) w_ij + sum_walls mu_i beta_ij u_i w_ij ],
+
+the backward-Euler form of eq 7-8 (harmonic-mean viscosities, no-slip wall extrapolation with
+beta = 1 + s_j/d_i as in viscosity.py; f is the explicit noise damping). Multiplying each row by
+rho_i makes the operator symmetric positive definite (K is a weighted graph Laplacian plus a
+non-negative diagonal), so conjugate gradients apply; the Jacobi preconditioner is its diagonal.
+The time step is then set by the acoustic and advective limits alone.
+"""
+import taichi as ti
+
+from .grid import SPANS, Arr, GridInfo, VecArr, cell_of, min_image, neighbour_span
+from .kernel import weight
+from .params import DIM, StepParams
+from .viscosity import MIN_FACE_DISTANCE
+
+
+@ti.func
+def _face_distance(g: GridInfo, P: StepParams, i, pos: ti.template(), wnear: ti.template(),
+                   wall_normal: ti.template(), wall_depth: ti.template()):
+    di = P.re_l
+    jw = wnear[i]
+    if jw >= 0:
+        di = min_image(g, pos[i] - pos[jw]).dot(wall_normal[jw]) - wall_depth[jw]
+    return ti.max(di, MIN_FACE_DISTANCE * P.l0)
+
+
+@ti.kernel
+def apply_operator(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
+                   pos: VecArr, mat: Arr, rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr,
+                   wall_depth: Arr, x: VecArr, out: VecArr, diag: Arr, want_diag: ti.i32):
+    """out = rho x + dt K(x); with want_diag also the diagonal rho + dt K_ii into diag."""
+    re2 = P.re_l * P.re_l
+    coef = 2.0 * DIM / (P.lam * P.n0_lap) * P.dt
+    for i in range(nw, n):
+        if mat[i] < 0:
+            continue
+        xi = pos[i]
+        mui = mu[i]
+        di = _face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
+        c = cell_of(g, xi)
+        acc = ti.math.vec2(0.0, 0.0)
+        dsum = 0.0
+        for s in range(SPANS):
+            span = neighbour_span(g, c, s, start)
+            if span.y > span.x:
+                for k in range(span.x, span.y):
+                    j = order[k]
+                    if j == i:
+                        continue
+                    d = min_image(g, pos[j] - xi)
+                    r2 = d.dot(d)
+                    if r2 < re2:
+                        w = weight(ti.sqrt(r2), P.re_l)
+                        if j >= nw:
+                            if mat[j] >= 0:
+                                muj = mu[j]
+                                mij = 0.0
+                                if mui + muj > 0.0:
+                                    mij = 2.0 * mui * muj / (mui + muj)
+                                acc += mij * (x[i] - x[j]) * w
+                                dsum += mij * w
+                        elif P.no_slip:
+                            b = mui * (1.0 + wall_depth[j] / di) * w
+                            acc += b * x[i]
+                            dsum += b
+        out[i] = rho[i] * x[i] + coef * acc
+        if want_diag:
+            diag[i] = rho[i] + coef * dsum
+
+
+@ti.kernel
+def start_cg(nw: ti.i32, n: ti.i32, mat: Arr, rho: Arr, vel: VecArr, acc: VecArr, ax: VecArr,
+             diag: Arr, r: VecArr, z: VecArr, p: VecArr, dt: float, sums: Arr):
+    """r = b - A x0 with b = rho (u + dt acc_explicit), x0 = u; z = r / diag; p = z; sums = (r.z, b.b)."""
+    sums[0] = 0.0
+    sums[1] = 0.0
+    for i in range(nw, n):
+        if mat[i] < 0:
+            continue
+        b = rho[i] * (vel[i] + dt * acc[i])
+        ri = b - ax[i]
+        zi = ri / diag[i]
+        r[i] = ri
+        z[i] = zi
+        p[i] = zi
+        ti.atomic_add(sums[0], ri.dot(zi))
+        ti.atomic_add(sums[1], b.dot(b) / diag[i])
+
+
+@ti.kernel
+def dot_p_ap(nw: ti.i32, n: ti.i32, mat: Arr, p: VecArr, ap: VecArr, sums: Arr):
+    sums[2] = 0.0
+    for i in range(nw, n):
+        if mat[i] >= 0:
+            ti.atomic_add(sums[2], p[i].dot(ap[i]))
+
+
+@ti.kernel
+def step_cg(nw: ti.i32, n: ti.i32, mat: Arr, diag: Arr, x: VecArr, r: VecArr, z: VecArr, p: VecArr,
+            ap: VecArr, alpha: float, sums: Arr):
+    """x += alpha p; r -= alpha A p; z = r / diag; sums[3] = r.z."""
+    sums[3] = 0.0
+    for i in range(nw, n):
+        if mat[i] < 0:
+            continue
+        x[i] += alpha * p[i]
+        ri = r[i] - alpha * ap[i]
+        zi = ri / diag[i]
+        r[i] = ri
+        z[i] = zi
+        ti.atomic_add(sums[3], ri.dot(zi))
+
+
+@ti.kernel
+def next_direction(nw: ti.i32, n: ti.i32, mat: Arr, z: VecArr, p: VecArr, beta: float):
+    for i in range(nw, n):
+        if mat[i] >= 0:
+            p[i] = z[i] + beta * p[i]
+
+
+@ti.kernel
+def finish_predictor(nw: ti.i32, n: ti.i32, dt: float, mat: Arr, pos: VecArr, vel: VecArr, x: VecArr,
+                     acc: VecArr):
+    """u* = x, r* = r + dt u*; acc becomes (u* - u^n)/dt for the acceleration limit."""
+    for i in range(nw, n):
+        if mat[i] >= 0:
+            u = x[i]
+            acc[i] = (u - vel[i]) / dt
+            vel[i] = u
+            pos[i] += dt * u
+
+
+class ImplicitViscosity:
+    """Scratch vectors and the CG loop; `solve` replaces integrate.predict in the step."""
+
+    def __init__(self, capacity, real, tolerance=1e-4, max_iterations=500):
+        vec = lambda: ti.Vector.ndarray(2, real, capacity)
+        self.x, self.r, self.z, self.p, self.ap = vec(), vec(), vec(), vec(), vec()
+        self.diag = ti.ndarray(real, capacity)
+        self.sums = ti.ndarray(ti.f64, 4)
+        self.tolerance = tolerance
+        self.max_iterations = max_iterations
+        self.iterations = 0       # total over the run
+        self.solves = 0
+
+    def solve(self, g, P, s, dt):
+        """Predictor with the viscous term implicit; s.acc holds gravity plus explicit terms."""
+        nw, n = s.n_wall, s.n
+        args = (g.info, P, nw, n, g.start, g.order, s.pos, s.mat, s.rho, s.mu, s.wnear, s.wall_normal,
+                s.wall_depth)
+        _copy(nw, n, s.mat, s.vel, self.x)
+        apply_operator(*args, self.x, self.ap, self.diag, 1)
+        start_cg(nw, n, s.mat, s.rho, s.vel, s.acc, self.ap, self.diag, self.r, self.z, self.p, dt, self.sums)
+        sums = self.sums.to_numpy()
+        rz, bb = float(sums[0]), float(sums[1])
+        # converged when the residual has fallen by `tolerance` from its start (r0 = dt times the
+        # forces), or to the round-off floor of the right-hand side
+        eps = 1e-7 if self.x.dtype == ti.f32 else 1e-15
+        goal = max((self.tolerance ** 2) * rz, (eps ** 2) * bb)
+        k = 0
+        while rz > goal and k < self.max_iterations:
+            apply_operator(*args, self.p, self.ap, self.diag, 0)
+            dot_p_ap(nw, n, s.mat, self.p, self.ap, self.sums)
+            pap = float(self.sums[2])
+            if pap <= 0.0:
+                break
+            step_cg(nw, n, s.mat, self.diag, self.x, self.r, self.z, self.p, self.ap, rz / pap, self.sums)
+            rz_new = float(self.sums[3])
+            next_direction(nw, n, s.mat, self.z, self.p, rz_new / rz)
+            rz = rz_new
+            k += 1
+        self.iterations += k
+        self.solves += 1
+        finish_predictor(nw, n, dt, s.mat, s.pos, s.vel, self.x, s.acc)
+        return k
+
+
+@ti.kernel
+def _copy(nw: ti.i32, n: ti.i32, mat: Arr, src: VecArr, dst: VecArr):
+    for i in range(nw, n):
+        dst[i] = src[i]
