@@ -42,7 +42,94 @@ def build_parser():
     chk.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                      help="override a scene key by dotted path (repeatable)")
     sub.add_parser("scenes", help="list the bundled scenes")
+
+    ren = sub.add_parser("render", help="re-render a run's snapshots into a new MP4, without rerunning",
+                         description="Render RUN_DIR/snapshots/*.npz (a run with output.snapshots = true) "
+                         "into a new MP4. Colours, title and defaults come from the run's scene file "
+                         "(run.json scene_file); each flag overrides its [output] key.")
+    ren.add_argument("run_dir", metavar="RUN_DIR", help="a run directory with snapshots/")
+    ren.add_argument("--out", metavar="FILE.mp4",
+                     help="video to write; default RUN_DIR/render_<color-by>.mp4")
+    ren.add_argument("--color-by", choices=("material", "speed", "pressure"),
+                     help="colouring (default output.color_by)")
+    ren.add_argument("--window", metavar="XMIN,YMIN,XMAX,YMAX",
+                     help="camera window in metres (default output.window, else the domain); write "
+                          "--window=-0.1,0,1,1 when XMIN is negative")
+    ren.add_argument("--resolution", type=_int_in(64, 7680), metavar="PX",
+                     help="video width in pixels (default output.resolution)")
+    ren.add_argument("--fps", type=_float_in(1.0, 120.0), metavar="F",
+                     help="frames per second (default output.fps)")
+    ren.add_argument("--range", metavar="LO,HI", dest="value_range",
+                     help="colour range of speed or pressure (default: its range over all snapshots)")
+    ren.add_argument("--no-overlays", action="store_true",
+                     help="no time stamp, scale bar or title (for taichi-mps compare)")
+    ren.add_argument("--arch", choices=ARCHS, default="cpu", help="Taichi backend (default cpu)")
+
+    view = sub.add_parser("view", help="step a scene live in a window",
+                          description="Open a window that steps the scene live. Keys: Space pauses and "
+                          "resumes, s steps once, r resets, c cycles the colouring (material, speed, "
+                          "pressure), q or Esc quits. Needs a display.")
+    view.add_argument("scene", help="scene file (.toml), or the name of a bundled scene")
+    view.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                      help="override a scene key by dotted path (repeatable)")
+    view.add_argument("--arch", choices=ARCHS, default="cpu", help="Taichi backend (default cpu)")
+    view.add_argument("--resolution", type=_int_in(64, 7680), metavar="PX",
+                      help="window width in pixels (default output.resolution, at most 1280)")
+    view.add_argument("--steps-per-frame", type=_int_in(1, 100000), metavar="N",
+                      help="simulation steps per frame (default: as many as fit in 1/30 s)")
+    view.add_argument("--screenshot", metavar="FILE.png", help="save the last window image on quit")
+    view.add_argument("--frames", type=_int_in(1, 10**9), help=argparse.SUPPRESS)
+
+    cmp = sub.add_parser("compare", help="compare a simulated video with laboratory video",
+                         description="Segment the plume in both videos (background subtraction against "
+                         "the first frame, threshold, morphology, largest component) and write "
+                         "side_by_side.mp4, overlay.mp4, metrics.csv and metrics.png into DIR. Depths "
+                         "are measured down from the top of the region of interest, x from its left "
+                         "edge.")
+    cmp.add_argument("sim", metavar="SIM.mp4", help="simulated video (same view as the lab video)")
+    cmp.add_argument("lab", metavar="LAB.mp4", help="laboratory video")
+    cmp.add_argument("--out", metavar="DIR", required=True, help="output directory (created)")
+    cmp.add_argument("--roi", metavar="X,Y,W,H", help="region of interest in lab-frame pixels "
+                     "(default the whole frame)")
+    scale = cmp.add_mutually_exclusive_group()
+    scale.add_argument("--px-per-m", type=_float_in(1e-9, 1e12), metavar="S",
+                       help="pixel scale; without a scale the metrics are in pixels")
+    scale.add_argument("--ref-points", metavar="X1,Y1,X2,Y2,DIST_M",
+                       help="pixel scale from two points DIST_M metres apart")
+    cmp.add_argument("--time-offset", type=_float_in(-1e9, 1e9), default=0.0, metavar="S",
+                     help="lab time at simulated time 0 [s] (default 0)")
+    cmp.add_argument("--threshold", default="otsu", metavar="T|otsu",
+                     help="grey-level threshold 0-255 of the difference image, or otsu (default)")
+    cmp.add_argument("--depths", metavar="D1,D2,...",
+                     help="depths below the ROI top for the widths, in m (px without a scale); "
+                          "default 1/4, 1/2 and 3/4 of the ROI height")
+    cmp.add_argument("--kernel", type=_int_in(1, 99), default=5, metavar="PX",
+                     help="morphological open/close kernel diameter (default 5)")
     return p
+
+
+def _int_in(lo, hi):
+    def parse(text):
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{v} is outside {lo}..{hi}")
+        return v
+    return parse
+
+
+def _float_in(lo, hi):
+    def parse(text):
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{v:g} is outside {lo:g}..{hi:g}")
+        return v
+    return parse
 
 
 def main(argv=None):
@@ -55,11 +142,17 @@ def main(argv=None):
     try:
         if args.command == "scenes":
             return list_scenes()
+        if args.command == "render":
+            return render(args)
+        if args.command == "compare":
+            return compare(args)
         path = resolve_scene(args.scene)
         from .scene.load import load_scene
         scene = load_scene(path, args.overrides)
         if args.command == "check":
             return check(scene)
+        if args.command == "view":
+            return view(scene, args)
         return run(scene, args)
     except SceneError as e:
         print(e.line(), file=sys.stderr)
@@ -116,7 +209,7 @@ def emitted_estimate(scene):
 def init_taichi(arch="cpu", precision="f32"):
     """One Taichi runtime per process, without Taichi's banner lines on stdout."""
     os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")
-    os.environ.setdefault("TI_LOG_LEVEL", "warn")
+    os.environ.setdefault("TI_LOG_LEVEL", "error")    # compile-time notes are not for users
     import contextlib
     import io
     import taichi as ti
@@ -164,7 +257,6 @@ def check(scene):
 
 
 def run(scene, args):
-    from .runner import run_scene
     if args.end_time is not None:
         from .scene.load import _value
         from .scene.schema import SCENE
@@ -177,7 +269,80 @@ def run(scene, args):
     _writable(out)
     particles = _prepare(scene)
     init_taichi(args.arch, scene.solver["precision"])
+    from .runner import run_scene      # after init: the kernels' struct types take its precision
     return run_scene(scene, particles, out, args.arch, video=not args.no_video, quiet=args.quiet)
+
+
+def render(args):
+    from .render_run import parse_range, parse_window, render_run
+    window = parse_window(args.window) if args.window else None
+    value_range = parse_range(args.value_range) if args.value_range else None
+    try:
+        out, n = render_run(args.run_dir, args.out, args.color_by, window, args.resolution, args.fps,
+                            args.arch, value_range, overlays=not args.no_overlays)
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED
+    print(f"rendered {n} frames to {out}", file=sys.stderr)
+    return EXIT_OK
+
+
+def view(scene, args):
+    from .viewer import view as view_scene
+    try:
+        return view_scene(scene, args.arch, args.resolution, args.steps_per_frame, args.frames,
+                          args.screenshot)
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED
+
+
+def _numbers(text, count, flag, what):
+    import math
+    try:
+        v = [float(x) for x in text.split(",")]
+    except ValueError:
+        v = []
+    if (count and len(v) != count) or not v or not all(map(math.isfinite, v)):
+        raise UsageError(f"{flag} {text}: expected {what}")
+    return v
+
+
+def compare(args):
+    from render.compare import CompareError, Options, compare_videos, scale_from_points
+    roi = None
+    if args.roi:
+        roi = _numbers(args.roi, 4, "--roi", "four pixel numbers X,Y,W,H")
+        if any(v != int(v) for v in roi) or roi[2] <= 0 or roi[3] <= 0 or roi[0] < 0 or roi[1] < 0:
+            raise UsageError(f"--roi {args.roi}: expected whole pixels X,Y >= 0 and W,H > 0")
+    try:
+        scale = args.px_per_m
+        if args.ref_points:
+            scale = scale_from_points(*_numbers(args.ref_points, 5, "--ref-points",
+                                                "five numbers X1,Y1,X2,Y2,DIST_M"))
+        threshold = args.threshold.strip().lower()
+        if threshold != "otsu":
+            threshold = _numbers(threshold, 1, "--threshold", "otsu or a grey level 0-255")[0]
+            if not 0 <= threshold <= 255:
+                raise UsageError(f"--threshold {args.threshold}: expected otsu or a grey level 0-255")
+        depths = None
+        if args.depths:
+            depths = _numbers(args.depths, 0, "--depths", "comma-separated depths")
+            if any(d < 0 for d in depths):
+                raise UsageError(f"--depths {args.depths}: depths must not be negative")
+        opts = Options(roi=roi, px_per_m=scale, time_offset=args.time_offset, threshold=threshold,
+                       depths=depths, kernel=args.kernel)
+        summary = compare_videos(args.sim, args.lab, args.out, opts,
+                                 log=lambda msg: print(msg, file=sys.stderr))
+    except CompareError as e:
+        raise UsageError(str(e)) from None
+    except OSError as e:
+        raise UsageError(f"{e.filename or args.out}: {e.strerror or e}") from None
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED
+    print(f"compared {summary['rows']} frames; wrote "
+          f"{', '.join(p.name for p in summary['files'])} in {args.out}")
+    for name, v in summary["rms"].items():
+        print(f"  rms(sim - lab) {name:24s} {v:.4g}")
+    return EXIT_OK
 
 
 def _writable(out):
