@@ -146,8 +146,9 @@ def main():
     img = save(fig, "rayleigh_taylor.png")
     parts.append("## Rayleigh-Taylor instability\n\n`scenes/rayleigh_taylor.toml`: densities 1.8 over 1, "
                  "box 1 x 2, interface y = 1 - 0.15 sin(2 pi x), Re = 420, l0 = 0.02, run to t = 5 "
-                 "without diverging. The heavy fluid (brown) falls in a central spike and rolls up at its "
-                 f"sides, as in the SPH and MPS results of Grenier et al. (2009) and Shakibaeinia & Jin "
+                 "without diverging. The heavy fluid (brown) falls in a spike at x = 0.25, where the "
+                 "interface starts lowest, the light fluid rises at x = 0.75, and both roll up, as in "
+                 f"the SPH and MPS results of Grenier et al. (2009) and Shakibaeinia & Jin "
                  f"(2012).\n\n![Rayleigh-Taylor]({img})\n")
     (ROOT / "docs" / "validation.md").write_text("\n".join(parts))
     print("wrote docs/validation.md")
