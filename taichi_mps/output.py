@@ -34,6 +34,11 @@ class RunOutput:
         self.snapshot_index = 0
         if scene.output["snapshots"]:
             (self.dir / "snapshots").mkdir(exist_ok=True)
+        self.vtk = None
+        if scene.output["vtk"]:
+            from .vtk import VtkSeries
+            self.vtk = VtkSeries(self.dir, self.material_names)
+        self.frame_index = 0
         self.video = None
         if video and scene.output["video"]:
             from .video import RunVideo
@@ -48,6 +53,9 @@ class RunOutput:
         if self.scene.output["snapshots"]:
             self._npz(self.dir / "snapshots" / f"{self.snapshot_index:06d}.npz", arrays, time=time)
             self.snapshot_index += 1
+        if self.vtk is not None:
+            self.vtk.append(time, arrays, self.frame_index)
+        self.frame_index += 1
         if self.video is not None:
             with _ctrl_c_deferred():
                 self.video.append(time, arrays)

@@ -87,7 +87,7 @@ def run_scene(scene, particles, out_dir, arch="cpu", video=True, quiet=False):
 
 def _output(out, probes, sim):
     out.probe_row(sim.time, probes.sample(sim.state))
-    if out.video is not None or sim.scene.output["snapshots"]:
+    if out.video is not None or out.vtk is not None or sim.scene.output["snapshots"]:
         out.frame(sim.time, sim.state.moving_arrays())
 
 

@@ -343,6 +343,11 @@ def _check_semantics(s):
         raise err("output.video", f"{s.output['video']!r} is not an .mp4 name", "a name like \"movie.mp4\"")
     if s.output["video"] is not None and ("/" in s.output["video"] or "\\" in s.output["video"]):
         raise err("output.video", "must be a file name, written into the run directory", "\"movie.mp4\"")
+    if s.output["vtk"]:
+        from ..vtk import available
+        if not available():
+            raise err("output.vtk", "VTK output needs meshio, which is not installed",
+                      "pip install 'taichi-mps[vtk]', or output.vtk = false")
     if not s.fluids and not s.emitters and not any(w.get("fill") for w in s.walls):
         raise err("fluids", "the scene has no material to simulate",
                   "at least one [[fluids]] region, [[emitters]] inlet or filled hopper")

@@ -225,6 +225,8 @@ OUTPUT = Table("output", "What a run writes, and how often.", {
                       default=1280, min=64, max=7680),
     "color_by": Key("str", "Colouring of the video.", default="material",
                     choices=("material", "speed", "pressure")),
+    "vtk": Key("bool", "Also write every interval as VTK (vtk/NNNNNN.vtu and series.pvd, for "
+                "ParaView); needs the optional vtk extra (meshio).", default=False),
     "window": Key("window", "Camera window [[xmin, ymin], [xmax, ymax]].", "m", default=None,
                   default_doc="the domain"),
 })
