@@ -59,9 +59,10 @@ def measure(n_target, steps, arch):
 
 def table(results, arch):
     lines = [f"Measured {datetime.date.today()} on {platform.processor() or platform.machine()}, "
-             f"{os.cpu_count()} cores, arch {arch}, float32; `python bench/run.py`.", "",
+             f"{os.cpu_count()} cores, arch {arch}, float32; `python bench/run.py`. Phase columns in ms per "
+             "step.", "",
              "| fluid particles | M particle-steps/s | ms/step | " + " | ".join(PHASES) +
-             " (ms) | bytes/particle | first step (compile) s |",
+             " | bytes/particle | first step (compile) s |",
              "|---|---|---|" + "---|" * len(PHASES) + "---|---|"]
     for r in results:
         ph = r["phases_ms"]

@@ -67,7 +67,9 @@ class ParticleState:
 
     def bytes_per_particle(self):
         b = 8 if self.real == ti.f64 else 4
-        return 6 * 2 * b + 6 * b + 2 * 4
+        arrays = 6 * 2 * b + 6 * b + 2 * 4          # the per-particle arrays above
+        scratch = 2 * b + b + 4                      # reorder temporaries
+        return arrays + scratch
 
     def upload(self, wall_pos, wall_normal, wall_depth, wall_layer, pos, vel, mat, mat_rho, rheology):
         """Fill the arrays; ``rheology`` is rheology.material_tables(...)."""
