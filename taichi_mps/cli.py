@@ -180,13 +180,8 @@ def list_scenes():
 
 
 def _prepare(scene):
-    from .scene.build import build_particles, estimate_region_particles
-    estimate = estimate_region_particles(scene)
+    from .scene.build import build_particles
     limit = scene.solver["max_particles"]
-    if estimate > limit:
-        raise scene.error("scene.spacing", f"the regions would hold about {estimate:,.0f} particles, more "
-                          f"than solver.max_particles = {limit:,}, needing about "
-                          f"{estimate * 250 / 2**30:.1f} GiB", "a coarser spacing or a larger limit")
     particles = build_particles(scene)
     emitted = emitted_estimate(scene)
     if len(particles.position) + emitted > limit:

@@ -239,7 +239,7 @@ def test_main_scene_error_in_process(write_scene, capsys):
     path = write_scene(TINY_TANK.replace("spacing = 0.01", "spacing = -0.01"), "bad.toml")
     assert main(["check", str(path)]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == f"error: {path}: scene.spacing: -0.01 is out of range (expected > 0, <= 1 m)"
+    assert err == f"error: {path}: scene.spacing: -0.01 is out of range (expected >= 1e-06, <= 1 m)"
 
 
 def test_init_taichi_once(ti_session):

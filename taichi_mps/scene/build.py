@@ -68,6 +68,7 @@ def build_particles(scene):
     l0 = scene.spacing
     ratio = max(scene.solver["support_radius"], scene.solver["laplacian_radius"])
     layers = wall_layer_count(ratio)
+    _check_sizes(scene, l0, layers, ratio)
     walls = [_wall(w, l0, layers) for w in scene.walls]
     wall_pos, normal, depth, layer = _wall_arrays(walls, l0)
     faces = [f for w in walls for f in w.faces]
@@ -143,11 +144,55 @@ def _region_bbox(reg):
     return p.min(axis=0), p.max(axis=0)
 
 
+MAX_LATTICE_POINTS = 5e7     # lattice points scanned for one region (its bounding box)
+MAX_GRID_CELLS = 5e7         # cells of the neighbour grid over the domain
+MAX_WALL_PARTICLES = 1e6     # wall and dummy particles of one wall
+
+
+def _check_sizes(scene, l0, layers, ratio):
+    """Refuse, before allocating anything, walls, regions, inlets or domains too large to build."""
+    limit = scene.solver["max_particles"]
+    estimate = estimate_region_particles(scene)
+    if not estimate <= limit:
+        raise scene.error("scene.spacing", f"the regions would hold about {estimate:,.0f} particles, more "
+                          f"than solver.max_particles = {limit:,}, needing about "
+                          f"{estimate * 250 / 2**30:.1f} GiB", "a coarser spacing or a larger limit")
+    for i, e in enumerate(scene.emitters):
+        if not e["width"] / l0 <= limit:
+            raise scene.error(f"emitters.{i}.width", f"{e['width'] / l0:,.0f} particles across the inlet",
+                              f"fewer than solver.max_particles = {limit:,}")
+    for i, w in enumerate(scene.walls):
+        n = layers * _wall_length(w) / l0
+        if not n <= min(limit, MAX_WALL_PARTICLES):
+            raise scene.error(f"walls.{i}", f"about {n:,.0f} wall particles, more than "
+                              f"{min(limit, MAX_WALL_PARTICLES):,.0f}", "a smaller wall or a coarser spacing")
+    for i, f in enumerate(scene.fluids):
+        lo, hi = _region_bbox(f)
+        n = float(hi[0] - lo[0]) * float(hi[1] - lo[1]) / l0 ** 2
+        if not math.isfinite(n) or n > MAX_LATTICE_POINTS:
+            raise scene.error(f"fluids.{i}", f"the region spans about {n:,.0f} lattice points",
+                              f"at most {MAX_LATTICE_POINTS:,.0f} (a smaller region or a coarser spacing)")
+    d = scene.domain
+    if d["min"] is not None:
+        cells = (d["max"][0] - d["min"][0]) * (d["max"][1] - d["min"][1]) / (0.5 * ratio * l0) ** 2
+        if cells > MAX_GRID_CELLS:
+            raise scene.error("domain", f"the domain needs about {cells:,.0f} neighbour-grid cells",
+                              f"at most {MAX_GRID_CELLS:,.0f} (a smaller domain or a coarser spacing)")
+
+
+def _wall_length(w):
+    if w["shape"] in ("tank", "box"):
+        (x0, y0), (x1, y1) = w["min"], w["max"]
+        return 2 * abs(x1 - x0) + 2 * abs(y1 - y0)
+    if w["shape"] == "polyline":
+        p = np.asarray(w["points"], float)
+        return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) * (2 if w["two_sided"] else 1)
+    return 2 * math.hypot(0.5 * (w["top_width"] - w["outlet_width"]), w["height"]) * 2
+
+
 def _lattice_in(reg, lo, hi, l0):
     i0, i1 = math.floor(lo[0] / l0 - 0.5) - 1, math.ceil(hi[0] / l0 - 0.5) + 1
     j0, j1 = math.floor(lo[1] / l0 - 0.5) - 1, math.ceil(hi[1] / l0 - 0.5) + 1
-    if (i1 - i0) * (j1 - j0) > 5e7:
-        raise ValueError("region too large")   # guarded earlier by the particle-count check
     ii, jj = np.meshgrid(np.arange(i0, i1 + 1), np.arange(j0, j1 + 1), indexing="ij")
     ij = np.stack([ii.ravel(), jj.ravel()], axis=1)
     pts = (ij + 0.5) * l0
@@ -162,7 +207,15 @@ def _lattice_in(reg, lo, hi, l0):
 
 
 def estimate_region_particles(scene):
-    """Lattice points of the regions, from their areas (for the memory guard before building)."""
+    """Lattice points of the regions, from their areas (for the memory guard before building);
+    inf where the numbers overflow."""
+    try:
+        return _region_area(scene) / scene.spacing ** 2
+    except (OverflowError, FloatingPointError):
+        return math.inf
+
+
+def _region_area(scene):
     total = 0.0
     for f in scene.fluids:
         if f["shape"] == "box":
@@ -175,7 +228,7 @@ def estimate_region_particles(scene):
     for w in scene.walls:
         if w["shape"] == "hopper" and w["fill"]:
             total += 0.5 * (w["outlet_width"] + w["top_width"]) * w["height"]
-    return total / scene.spacing ** 2
+    return total
 
 
 # ---------------------------------------------------------------- walls
