@@ -64,3 +64,13 @@ def test_emitted_count_and_mass_conservation(ti_session, write_scene, tmp_path):
     early = rows[rows[:, 0] <= 0.16]                       # before any particle can leave
     due = np.clip(early[:, 0] - 0.02, 0, None) * speed * width / l0 ** 2
     assert np.all(np.abs(early[:, 1] - due) <= row + 0.5), "a row every l0 / speed, to within one row"
+
+
+def test_inflow_beyond_the_particle_limit_is_refused_at_check(write_scene):
+    from conftest import run_cli
+    path = write_scene(SCENE.replace("[materials.water]", "[solver]\nmax_particles = 30\n\n[materials.water]"))
+    r = run_cli("check", path)
+    assert r.returncode == 2
+    line = r.stderr.strip()
+    assert line.startswith("error: ") and "emitters" in line and "max_particles = 30" in line
+    assert len(line.splitlines()) == 1
