@@ -68,7 +68,9 @@ def test_emitted_count_and_mass_conservation(ti_session, write_scene, tmp_path):
 
 def test_inflow_beyond_the_particle_limit_is_refused_at_check(write_scene):
     from conftest import run_cli
-    path = write_scene(SCENE.replace("[materials.water]", "[solver]\nmax_particles = 30\n\n[materials.water]"))
+    no_walls = SCENE.replace('[[walls]]\nshape = "polyline"\npoints = [[0.0, 0.0], [0.24, 0.0]]\n', "")
+    assert "[[walls]]" not in no_walls
+    path = write_scene(no_walls.replace("[materials.water]", "[solver]\nmax_particles = 30\n\n[materials.water]"))
     r = run_cli("check", path)
     assert r.returncode == 2
     line = r.stderr.strip()
