@@ -16,6 +16,7 @@ from .grid import Arr, GridInfo, VecArr, min_image
 from .params import StepParams
 
 STAT_SPEED, STAT_ACCEL, STAT_BAD, STAT_REMOVED, STAT_CLAMPED = 0, 1, 2, 3, 4
+REDUCE_BLOCKS = 256     # parallel blocks of the corrector, each reducing its own maxima
 
 
 @ti.kernel
@@ -34,37 +35,51 @@ def correct(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, pos: VecArr, vel:
     stats[STAT_ACCEL] = 0.0
     stats[STAT_BAD] = 0.0
     stats[STAT_CLAMPED] = 0.0
-    for i in range(nw, n):
-        if mat[i] < 0:
-            continue
-        du = dvel[i]
-        u = vel[i] + du
-        x = pos[i] + P.dt * du
-        jw = wnear[i]
-        if jw >= 0:
-            nrm = wall_normal[jw]
-            dist = min_image(g, x - pos[jw]).dot(nrm) - wall_depth[jw]
-            if dist < P.clearance:
-                x += (P.clearance - dist) * nrm
-                vn = u.dot(nrm)
-                if vn < 0.0:
-                    u -= vn * nrm
-                ti.atomic_add(stats[STAT_CLAMPED], 1.0)
-        if g.periodic:
-            x0 = P.dmin.x
-            x.x = x0 + (x.x - x0) - g.period * ti.floor((x.x - x0) / g.period)
-        speed = u.norm()
-        a = (acc[i] + du / P.dt).norm()
-        if not (speed < 1e30 and a < 1e30):      # NaN or inf
-            ti.atomic_add(stats[STAT_BAD], 1.0)
-        if x.x < P.dmin.x or x.y < P.dmin.y or x.x > P.dmax.x or x.y > P.dmax.y:
-            mat[i] = -1
-            ti.atomic_add(stats[STAT_REMOVED], 1.0)
-        else:
-            ti.atomic_max(stats[STAT_SPEED], speed)
-            ti.atomic_max(stats[STAT_ACCEL], a)
-        vel[i] = u
-        pos[i] = x
+    # blocks of particles keep their own maxima and counts, so the reductions cost one atomic per
+    # block instead of one per particle
+    size = (n - nw + REDUCE_BLOCKS - 1) // REDUCE_BLOCKS
+    for b in range(REDUCE_BLOCKS):
+        smax = 0.0
+        amax = 0.0
+        bad = 0.0
+        clamped = 0.0
+        removed = 0.0
+        for i in range(nw + b * size, ti.min(nw + (b + 1) * size, n)):
+            if mat[i] < 0:
+                continue
+            du = dvel[i]
+            u = vel[i] + du
+            x = pos[i] + P.dt * du
+            jw = wnear[i]
+            if jw >= 0:
+                nrm = wall_normal[jw]
+                dist = min_image(g, x - pos[jw]).dot(nrm) - wall_depth[jw]
+                if dist < P.clearance:
+                    x += (P.clearance - dist) * nrm
+                    vn = u.dot(nrm)
+                    if vn < 0.0:
+                        u -= vn * nrm
+                    clamped += 1.0
+            if g.periodic:
+                x0 = P.dmin.x
+                x.x = x0 + (x.x - x0) - g.period * ti.floor((x.x - x0) / g.period)
+            speed = u.norm()
+            a = (acc[i] + du / P.dt).norm()
+            if not (speed < 1e30 and a < 1e30):      # NaN or inf
+                bad += 1.0
+            if x.x < P.dmin.x or x.y < P.dmin.y or x.x > P.dmax.x or x.y > P.dmax.y:
+                mat[i] = -1
+                removed += 1.0
+            else:
+                smax = ti.max(smax, speed)
+                amax = ti.max(amax, a)
+            vel[i] = u
+            pos[i] = x
+        ti.atomic_max(stats[STAT_SPEED], smax)
+        ti.atomic_max(stats[STAT_ACCEL], amax)
+        ti.atomic_add(stats[STAT_BAD], bad)
+        ti.atomic_add(stats[STAT_CLAMPED], clamped)
+        ti.atomic_add(stats[STAT_REMOVED], removed)
 
 
 def time_step_limits(l0, c0, umax, amax, rho_min, mu_max, cfg):
