@@ -50,7 +50,7 @@ def build_parser():
     ren.add_argument("run_dir", metavar="RUN_DIR", help="a run directory with snapshots/")
     ren.add_argument("--out", metavar="FILE.mp4",
                      help="video to write; default RUN_DIR/render_<color-by>.mp4")
-    ren.add_argument("--color-by", choices=("material", "speed", "pressure"),
+    ren.add_argument("--color-by", choices=("material", "speed", "pressure", "viscosity"),
                      help="colouring (default output.color_by)")
     ren.add_argument("--window", metavar="XMIN,YMIN,XMAX,YMAX",
                      help="camera window in metres (default output.window, else the domain); write "
@@ -68,7 +68,7 @@ def build_parser():
     view = sub.add_parser("view", help="step a scene live in a window",
                           description="Open a window that steps the scene live. Keys: Space pauses and "
                           "resumes, s steps once, r resets, c cycles the colouring (material, speed, "
-                          "pressure), q or Esc quits. Needs a display.")
+                          "pressure, viscosity), q or Esc quits. Needs a display.")
     view.add_argument("scene", help="scene file (.toml), or the name of a bundled scene")
     view.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                       help="override a scene key by dotted path (repeatable)")

@@ -68,6 +68,8 @@ class RunOutput:
                 "pressure": arrays["pressure"], "material": arrays["material"].astype(np.int32),
                 "material_names": np.array(self.material_names, dtype=str),
                 "wall_position": self.wall_position}
+        if "viscosity" in arrays:
+            data["viscosity"] = arrays["viscosity"]
         if time is not None:
             data["time"] = np.float64(time)
         tmp = path.with_name(path.name + ".tmp.npz")

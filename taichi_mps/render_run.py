@@ -17,7 +17,7 @@ import numpy as np
 from .errors import SceneError, UsageError
 
 KEYS = ("position", "velocity", "pressure", "material", "material_names", "wall_position")
-COLOR_BY = ("material", "speed", "pressure")
+COLOR_BY = ("material", "speed", "pressure", "viscosity")
 DOMAIN_PAD = 4          # spacings around the walls, as scene/build.py pads the default domain
 
 
@@ -92,6 +92,9 @@ def _fallback_window(first, spacing):
 
 def scalar_of(color_by, data):
     from .video import SCALARS
+    if color_by == "viscosity" and "viscosity" not in data:
+        raise UsageError("these snapshots carry no viscosity (written by an older version); "
+                         "choose --color-by speed or pressure")
     label, fn = SCALARS[color_by]
     return label, np.asarray(fn(data), dtype=np.float64)
 

@@ -4,7 +4,9 @@ import numpy as np
 from render import FrameRenderer, VideoWriter
 
 SCALARS = {"speed": ("speed [m/s]", lambda a: np.linalg.norm(a["velocity"], axis=1)),
-           "pressure": ("pressure [Pa]", lambda a: a["pressure"])}
+           "pressure": ("pressure [Pa]", lambda a: a["pressure"]),
+           "viscosity": ("log10 viscosity [Pa s]",
+                         lambda a: np.log10(np.maximum(np.asarray(a["viscosity"], float), 1e-12)))}
 
 
 class RunVideo:
@@ -16,8 +18,10 @@ class RunVideo:
         self.wall_position = wall_position
         self.renderer = FrameRenderer(window, scene.spacing, material_names, colors=colors or None,
                                       width=o["resolution"], title=scene.name,
+                                      background=tuple(o["background"]),
                                       arch="gpu" if arch != "cpu" else "cpu")
-        self.writer = VideoWriter(path, fps=o["fps"])
+        frames = path.parent / "frames" if o["png_frames"] else None
+        self.writer = VideoWriter(path, fps=o["fps"], png_dir=frames)
 
     def append(self, time, arrays):
         scalar = name = None

@@ -20,7 +20,7 @@ import numpy as np
 
 from .errors import Diverged, SceneError, UsageError
 
-COLORINGS = ("material", "speed", "pressure")
+COLORINGS = ("material", "speed", "pressure", "viscosity")
 STEP_BUDGET = 1.0 / 30.0        # wall seconds of stepping per frame (automatic steps per frame)
 KEYS_HELP = "Space pause  s step  r reset  c colour  q quit"
 

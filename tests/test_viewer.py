@@ -57,7 +57,7 @@ def test_keys_step_pause_cycle_reset_quit(ti_session, tiny):
     assert v.paused
     v.key("s")
     assert v.sim.steps == 3 and v.paused
-    for expect in ("speed", "pressure", "material"):
+    for expect in ("speed", "pressure", "viscosity", "material"):
         v.key("c")
         assert v.color_by == expect
         v.show()

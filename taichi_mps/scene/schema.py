@@ -223,7 +223,10 @@ OUTPUT = Table("output", "What a run writes, and how often.", {
     "resolution": Key("int", "Video width in pixels (height from the window's aspect).", "px",
                       default=1280, min=64, max=7680),
     "color_by": Key("str", "Colouring of the video.", default="material",
-                    choices=("material", "speed", "pressure")),
+                    choices=("material", "speed", "pressure", "viscosity")),
+    "background": Key("color", "Background colour of the video: \"#rrggbb\" or [r, g, b].", default=[255, 255, 255],
+                      default_doc="white"),
+    "png_frames": Key("bool", "Also write every video frame as frames/NNNNNN.png.", default=False),
     "vtk": Key("bool", "Also write every interval as VTK (vtk/NNNNNN.vtu and series.pvd, for "
                 "ParaView); needs the optional vtk extra (meshio).", default=False),
     "window": Key("window", "Camera window [[xmin, ymin], [xmax, ymax]].", "m", default=None,
