@@ -17,17 +17,7 @@ import taichi as ti
 from .grid import SPANS, Arr, GridInfo, VecArr, cell_of, min_image, neighbour_span
 from .kernel import weight
 from .params import DIM, StepParams
-from .viscosity import MIN_FACE_DISTANCE
-
-
-@ti.func
-def _face_distance(g: GridInfo, P: StepParams, i, pos: ti.template(), wnear: ti.template(),
-                   wall_normal: ti.template(), wall_depth: ti.template()):
-    di = P.re_l
-    jw = wnear[i]
-    if jw >= 0:
-        di = min_image(g, pos[i] - pos[jw]).dot(wall_normal[jw]) - wall_depth[jw]
-    return ti.max(di, MIN_FACE_DISTANCE * P.l0)
+from .viscosity import face_distance, harmonic_mean
 
 
 @ti.kernel
@@ -42,7 +32,7 @@ def apply_operator(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr
             continue
         xi = pos[i]
         mui = mu[i]
-        di = _face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
+        di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
         c = cell_of(g, xi)
         acc = ti.math.vec2(0.0, 0.0)
         dsum = 0.0
@@ -59,10 +49,7 @@ def apply_operator(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr
                         w = weight(ti.sqrt(r2), P.re_l)
                         if j >= nw:
                             if mat[j] >= 0:
-                                muj = mu[j]
-                                mij = 0.0
-                                if mui + muj > 0.0:
-                                    mij = 2.0 * mui * muj / (mui + muj)
+                                mij = harmonic_mean(mui, mu[j])
                                 acc += mij * (x[i] - x[j]) * w
                                 dsum += mij * w
                         elif P.no_slip:

@@ -22,6 +22,27 @@ from .params import DIM, StepParams
 MIN_FACE_DISTANCE = 0.25   # of l0: the no-slip extrapolation never divides by less
 
 
+@ti.func
+def harmonic_mean(mui, muj):
+    """Eq 8: mu_ij = 2 mu_i mu_j / (mu_i + mu_j), zero where both vanish."""
+    mij = 0.0
+    if mui + muj > 0.0:
+        mij = 2.0 * mui * muj / (mui + muj)
+    return mij
+
+
+@ti.func
+def face_distance(g: GridInfo, P: StepParams, i, pos: ti.template(), wnear: ti.template(),
+                  wall_normal: ti.template(), wall_depth: ti.template()):
+    """Distance d_i of particle i in front of its nearest wall face (from the nearest wall-layer
+    particle), never below MIN_FACE_DISTANCE l0; the support radius where no wall is near."""
+    di = P.re_l
+    jw = wnear[i]
+    if jw >= 0:
+        di = min_image(g, pos[i] - pos[jw]).dot(wall_normal[jw]) - wall_depth[jw]
+    return ti.max(di, MIN_FACE_DISTANCE * P.l0)
+
+
 @ti.kernel
 def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
                          pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, mu: Arr, wnear: Arr,
@@ -35,11 +56,7 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, star
         xi = pos[i]
         ui = vel[i]
         mui = mu[i]
-        di = P.re_l
-        jw = wnear[i]
-        if jw >= 0:
-            di = min_image(g, xi - pos[jw]).dot(wall_normal[jw]) - wall_depth[jw]
-        di = ti.max(di, MIN_FACE_DISTANCE * P.l0)
+        di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
         c = cell_of(g, xi)
         lap = ti.math.vec2(0.0, 0.0)
         plain = ti.math.vec2(0.0, 0.0)
@@ -58,11 +75,7 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, star
                         w = weight(ti.sqrt(r2), P.re_l)
                         if j >= nw:
                             if mat[j] >= 0:
-                                muj = mu[j]
-                                mij = 0.0
-                                if mui + muj > 0.0:
-                                    mij = 2.0 * mui * muj / (mui + muj)
-                                lap += mij * (vel[j] - ui) * w
+                                lap += harmonic_mean(mui, mu[j]) * (vel[j] - ui) * w
                                 plain += (vel[j] - ui) * w
                                 hyper += (lap_old[j] - li) * w
                         elif P.no_slip:
