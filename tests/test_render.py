@@ -253,3 +253,17 @@ def test_video_single_frame_and_errors(tmp_path):
     reader.close()
     VideoWriter(tmp_path / "none.mp4").close()            # no frames: nothing written
     assert not (tmp_path / "none.mp4").exists()
+
+
+def test_video_duration_follows_fps(tmp_path):
+    """10 frames at 5 frames per second play for 2 s."""
+    import imageio.v2 as iio
+    path = tmp_path / "d.mp4"
+    with VideoWriter(path, fps=5) as video:
+        for k in range(10):
+            video.append(np.full((64, 96, 3), 20 * k, np.uint8))
+    reader = iio.get_reader(path)
+    meta = reader.get_meta_data()
+    assert meta["fps"] == pytest.approx(5.0)
+    assert sum(1 for _ in reader) == 10
+    assert meta["duration"] == pytest.approx(2.0, abs=0.21)
