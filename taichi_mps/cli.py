@@ -195,11 +195,13 @@ def _prepare(scene):
 
 
 def emitted_estimate(scene):
+    """Particles the emitters add over the run: the inflow's advance (the integral of the speed) in
+    rows, plus two, times the particles of a row plus one (an upper bound)."""
+    from .physics.inflow import distance
     total = 0
     for e in scene.emitters:
         stop = scene.end_time if e["stop"] is None else min(e["stop"], scene.end_time)
-        duration = max(0.0, stop - e["start"])
-        rows = duration * e["speed"] / scene.spacing + 2
+        rows = distance(e["speed"], e["start"], stop) / scene.spacing + 2
         total += int(rows * (round(e["width"] / scene.spacing) + 1))
     return total
 

@@ -3,15 +3,22 @@
 A row of round(width / l0) particles, spaced evenly across the inlet, is injected each time the
 inflow has advanced one spacing (every l0 / speed seconds; the fraction of a spacing left over is
 carried to the next row, and a row is placed as far downstream as the inflow has moved since it was
-due). A row is held back while particles from upstream still sit within half a spacing of it, so
-emitted particles never overlap. Capacity is preallocated from the scene (the volume emitted over the
-run), so emission never allocates.
+due). The first row enters once the inflow has advanced half a spacing, so each row stands for the
+spacing of inflow around it and the count after an advance D is round(D / l0) rows. The speed may
+follow a time table (physics/inflow.py): the advance is its integral, a row takes the speed of its
+time, and no row enters while the speed is zero. The inlet drives its material like a piston: while
+the inflow runs, the emitter's particles within one spacing downstream of the inlet (or up to half a
+spacing behind it) move at the inflow velocity, so a jet compressed by a rising speed expands forward,
+not back into the inlet. A row is held back while particles from upstream still sit within half a
+spacing of it, so emitted particles never overlap. Capacity is preallocated from the scene (the volume
+emitted over the run), so emission never allocates.
 """
 import math
 
 import numpy as np
 import taichi as ti
 
+from . import inflow
 from .grid import Arr, VecArr
 
 
@@ -26,6 +33,18 @@ def _crowded(pos: VecArr, mat: Arr, nw: ti.i32, n: ti.i32, origin: ti.math.vec2,
             if ti.abs(d.dot(tangent)) < half_width and -reach < d.dot(normal) < reach:
                 ti.atomic_add(out[0], 1)
     return out[0]
+
+
+@ti.kernel
+def _drive(pos: VecArr, vel: VecArr, mat: Arr, nw: ti.i32, n: ti.i32, material: ti.i32,
+           origin: ti.math.vec2, tangent: ti.math.vec2, normal: ti.math.vec2, half_width: float,
+           behind: float, ahead: float, velocity: ti.math.vec2):
+    """Set the inflow velocity on the emitter's particles in the strip in front of the inlet."""
+    for i in range(nw, n):
+        if mat[i] == material:
+            d = pos[i] - origin
+            if ti.abs(d.dot(tangent)) < half_width and -behind < d.dot(normal) < ahead:
+                vel[i] = velocity
 
 
 @ti.kernel
@@ -64,7 +83,7 @@ class Emitters:
                 "position": np.array(e["position"], float), "speed": e["speed"], "start": e["start"],
                 "stop": math.inf if e["stop"] is None else e["stop"],
                 "material": material_names.index(e["material"]), "density": mat["density"],
-                "viscosity": mat["viscosity"], "advance": self.l0})     # the first row enters at start
+                "viscosity": mat["viscosity"], "advance": 0.5 * self.l0})   # first row after l0 / 2
         self.emitted = 0
         self.refused = 0
         self._out = ti.ndarray(ti.i32, 1)
@@ -76,11 +95,18 @@ class Emitters:
         """Inject the rows due during [t0, t0 + dt]; returns the particles added."""
         added = 0
         for e in self.items:
-            active = min(t0 + dt, e["stop"]) - max(t0, e["start"])
-            if active <= 0:
+            begin, end = max(t0, e["start"]), min(t0 + dt, e["stop"])
+            if end <= begin:
                 continue
-            e["advance"] += e["speed"] * active
-            while e["advance"] >= self.l0:
+            e["advance"] += inflow.distance(e["speed"], begin, end)
+            speed = inflow.speed_at(e["speed"], end)
+            u = speed * e["direction"]
+            if speed > 0:
+                _drive(state.pos, state.vel, state.mat, state.n_wall, state.n, e["material"],
+                       ti.math.vec2(*e["position"]), ti.math.vec2(*e["tangent"]),
+                       ti.math.vec2(*e["direction"]), 0.5 * e["width"], 0.5 * self.l0, self.l0,
+                       ti.math.vec2(*u))
+            while speed > 0 and e["advance"] >= self.l0:
                 downstream = e["advance"] - self.l0
                 origin = e["position"] + downstream * e["direction"]
                 corner = origin - 0.5 * e["width"] * e["tangent"]
@@ -93,7 +119,6 @@ class Emitters:
                     self.refused += e["count"]
                     e["advance"] -= self.l0
                     continue
-                u = e["speed"] * e["direction"]
                 _emit(state.pos, state.vel, state.mat, state.rho, state.mu, state.acc, state.dvel,
                       state.lap, state.lap_next, state.p, state.wnear, state.n, e["count"],
                       ti.math.vec2(*corner), ti.math.vec2(*(e["tangent"] * e["width"] / e["count"])),

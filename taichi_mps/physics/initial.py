@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from . import inflow
 from .eos import GAMMA, compression_for_pressure
 
 
@@ -24,7 +25,7 @@ def default_sound_speed(scene, particles):
     else:
         bottom = min(tops) if tops else 0.0
     height = max(0.0, max(tops) - bottom) if tops else 0.0
-    speeds = [e["speed"] for e in scene.emitters]
+    speeds = [inflow.peak(e["speed"]) for e in scene.emitters]
     if len(particles.velocity):
         speeds.append(float(np.linalg.norm(particles.velocity, axis=1).max()))
     c0 = 10.0 * max(math.sqrt(2.0 * g * height), max(speeds, default=0.0))

@@ -24,6 +24,7 @@ TYPE_TEXT = {
     "strlist": "[string, ...]",
     "color": "colour",
     "window": "[[x, y], [x, y]]",
+    "speed": "number or [[t, u], ...]",
 }
 
 TYPE_GLOSSARY = [
@@ -36,6 +37,8 @@ TYPE_GLOSSARY = [
     ("[string, ...]", "an array of strings"),
     ("colour", "`\"#rrggbb\"` or an array `[r, g, b]` of integers 0-255"),
     ("[[x, y], [x, y]]", "two corners `[[xmin, ymin], [xmax, ymax]]`, min below and left of max"),
+    ("number or [[t, u], ...]", "a number, or a time table of `[time, value]` rows, e.g. "
+     "`[[0.0, 0.0], [0.1, 1.0]]`: times increasing, values linear between rows and held outside them"),
 ]
 
 INTRO = """\
@@ -84,7 +87,7 @@ def _key_rows(keys, skip=()):
             continue
         if k.choices:
             allowed = ", ".join(f'"{c}"' if isinstance(c, str) else str(c) for c in k.choices)
-        elif k.type in ("float", "int"):
+        elif k.type in ("float", "int", "speed"):
             allowed = k.range_text()
         else:
             allowed = "-"

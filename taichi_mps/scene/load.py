@@ -195,9 +195,12 @@ def _value(spec, v, key, path):
         return SceneError(path, key, reason, expected)
 
     t = spec.type
-    if t == "float":
+    if t == "speed" and isinstance(v, list):
+        return _speed_table(v, bad, spec.max)
+    if t in ("float", "speed"):
         if not _number(v):
-            raise bad(f"wrong type {_tname(v)}", f"a number in {spec.unit}")
+            raise bad(f"wrong type {_tname(v)}", f"a number in {spec.unit}" +
+                      (" or a table [[time, speed], ...]" if t == "speed" else ""))
         v = float(v)
         if not math.isfinite(v):
             raise bad("must be finite", "a finite number")
@@ -245,6 +248,30 @@ def _value(spec, v, key, path):
             raise bad(f"{v:g} is out of range", spec.range_text() + (f" {spec.unit}"
                                                                     if spec.unit != "-" else ""))
     return v
+
+
+def _speed_table(v, bad, top):
+    """An inflow speed table [[time, speed], ...]: times >= 0 and increasing, speeds 0..top, not all 0."""
+    form = "a table [[time, speed], ...] of numbers in s and m/s"
+    if not v:
+        raise bad("the speed table is empty", form)
+    rows = []
+    for k, row in enumerate(v):
+        if not (isinstance(row, list) and len(row) == 2 and all(_number(c) for c in row)):
+            raise bad(f"row {k} is not a [time, speed] pair", form)
+        t, u = float(row[0]), float(row[1])
+        if not (math.isfinite(t) and math.isfinite(u)):
+            raise bad(f"row {k} is not finite", "finite times and speeds")
+        if t < 0:
+            raise bad(f"row {k}: time {t:g} s is negative", "times >= 0 s")
+        if rows and t <= rows[-1][0]:
+            raise bad(f"row {k}: time {t:g} s does not increase", f"times after {rows[-1][0]:g} s")
+        if not 0 <= u <= top:
+            raise bad(f"row {k}: speed {u:g} m/s is out of range", f"speeds >= 0, <= {top:g} m/s")
+        rows.append([t, u])
+    if not any(u > 0 for _, u in rows):
+        raise bad("every speed in the table is zero", "at least one speed > 0 m/s")
+    return rows
 
 
 def _vector(v, bad, unit):

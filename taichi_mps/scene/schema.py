@@ -16,7 +16,7 @@ MAX_PARTICLES_DEFAULT = 4_000_000
 @dataclass(frozen=True)
 class Key:
     """One scene key."""
-    type: str                 # float | int | bool | str | vec | points | strlist | color | window
+    type: str                 # float | int | bool | str | vec | points | strlist | color | window | speed
     doc: str
     unit: str = "-"
     default: Any = REQUIRED
@@ -189,7 +189,9 @@ EMITTERS = Table("emitters", "Inflow: rows of particles enter through a segment 
     "width": Key("float", "Length of the inlet segment (normal to the direction).", "m", min=0.0,
                  min_exclusive=True),
     "direction": _vec("Flow direction, normalised by the code; must not be zero.", "-"),
-    "speed": Key("float", "Inflow speed.", "m/s", min=0.0, min_exclusive=True, max=1e3),
+    "speed": Key("speed", "Inflow speed: a number, or a time table [[t0, u0], [t1, u1], ...] (times "
+                 "increasing, speeds >= 0, linear between rows, held outside them); no rows enter while "
+                 "it is zero.", "m/s", min=0.0, min_exclusive=True, max=1e3),
     "start": Key("float", "Time the inflow starts.", "s", default=0.0, min=0.0),
     "stop": Key("float", "Time the inflow stops.", "s", default=None, default_doc="end of the run",
                 min=0.0),
