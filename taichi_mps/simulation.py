@@ -6,7 +6,7 @@ import time
 import numpy as np
 
 from .errors import Diverged
-from .physics import integrate, pressure, viscosity
+from .physics import integrate, pore_pressure, pressure, viscosity
 from .physics.eos import GAMMA
 from .physics.emitters import Emitters
 from .physics.fields import ParticleState
@@ -15,7 +15,7 @@ from .physics.implicit_viscosity import ImplicitViscosity
 from .physics.initial import default_sound_speed, hydrostatic_positions
 from .physics.kernel import lattice_constants, vertical_compression_gain
 from .physics.params import StepParams
-from .physics.rheology import BINGHAM, material_tables
+from .physics.rheology import BINGHAM, material_tables, pore_fluid_index
 
 CELL_MARGIN = 0.5       # of l0: motion allowed within one step on a grid built at its start
 CLEARANCE = 0.1         # of l0: least distance a particle keeps from a wall face
@@ -59,6 +59,12 @@ class Simulation:
         hi = np.maximum(self.dmax, particles.wall_position.max(axis=0) if nw else self.dmax)
         self.grid = CellGrid(lo, hi, (max(self.re_n, self.re_l) + CELL_MARGIN * l0) / REACH, self.capacity,
                              particles.periodic_x, (self.dmin[0], self.dmax[0]))
+        # the water table of submerged sand (pore_pressure.py): one column per spacing
+        import taichi as ti
+        self.pore_mat = pore_fluid_index(names, scene.materials)
+        self.col_x0 = float(lo[0])
+        self.ncol = int(math.ceil((hi[0] - lo[0]) / l0)) + 1
+        self.water_top = ti.ndarray(self.state.real, self.ncol)
         self.time = 0.0
         self.steps = 0
         self.removed = 0
@@ -89,7 +95,9 @@ class Simulation:
                           implicit=int(self.implicit is not None),
                           yield_stress=int((self.rheology[0] == BINGHAM).any()),
                           dt=dt, dmin=ti.math.vec2(*self.dmin), dmax=ti.math.vec2(*self.dmax),
-                          clearance=CLEARANCE * self.l0)
+                          clearance=CLEARANCE * self.l0, pore_mat=self.pore_mat,
+                          pore_rho=float(self.mat_rho[self.pore_mat]) if self.pore_mat >= 0 else 0.0,
+                          col_x0=self.col_x0, ncol=self.ncol)
 
     def time_step(self):
         mu = 0.0 if self.implicit is not None else self.mu_max
@@ -173,9 +181,11 @@ class Simulation:
 
     def _pressure(self, P):
         s, g = self.state, self.grid
+        if self.pore_mat >= 0:
+            pore_pressure.water_table(P, s.n_wall, s.n, s.pos, s.mat, self.water_top)
         pressure.density_pressure(g.info, P, s.n_wall, s.n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
                                   s.wall_layer, s.nd, s.p, s.q, s.wdist, s.wnear, s.mu, s.mat_kind,
-                                  s.mat_mu, s.mat_coh, s.mat_tan, s.mat_cap)
+                                  s.mat_mu, s.mat_coh, s.mat_tan, s.mat_cap, self.water_top)
         pressure.wall_pressure(g.info, P, s.n_wall, g.start, g.order, s.pos, s.mat, s.rho, s.p, s.q)
 
     def refresh(self):

@@ -24,4 +24,8 @@ StepParams = ti.types.struct(
     dmin=ti.math.vec2,   # domain
     dmax=ti.math.vec2,
     clearance=float,     # least distance kept from a wall face [m]
+    pore_mat=ti.i32,     # material index of the pore fluid of submerged sand, -1: none (pore_pressure.py)
+    pore_rho=float,      # its density [kg/m^3]
+    col_x0=float,        # left edge of the water-table columns (width l0) [m]
+    ncol=ti.i32,         # number of water-table columns
 )

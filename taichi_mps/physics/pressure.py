@@ -4,7 +4,7 @@ Three passes per step, at the predicted positions r*:
 1. `density_pressure`: n_i (eq 4), p_i from the Tait equation (eq 3), and the artificial bulk-viscous
    pressure q_i = -alpha rho_i c0 l0 div(u*)_i, which damps compression waves and particle-scale noise
    but vanishes in shear flow and on a lattice at rest. It also takes the velocity gradient for the
-   apparent viscosity (rheology.py) and finds each particle's nearest wall particle, used by the
+   apparent viscosity (rheology.py, on the effective pressure of pore_pressure.py) and finds each particle's nearest wall particle, used by the
    no-slip extrapolation and the wall-face guard.
 2. `wall_pressure`: wall and dummy particles take the pressure of the fluid around them, extrapolated
    hydrostatically (p_w = sum_f (p_f + rho_f g.(r_w - r_f)) w / sum_f w), so the gradient near a wall
@@ -23,14 +23,15 @@ from .grid import SPANS, Arr, GridInfo, VecArr, cell_of, min_image, neighbour_sp
 from .kernel import weight
 from .mps import gradient_term
 from .params import DIM, StepParams
-from .rheology import apparent_viscosity
+from .pore_pressure import pore_pressure
+from .rheology import BINGHAM, apparent_viscosity
 
 
 @ti.kernel
 def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
                      pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, wall_layer: Arr,
                      nd: Arr, p: Arr, q: Arr, wdist: Arr, wnear: Arr, mu: Arr, mat_kind: Arr,
-                     mat_mu: Arr, mat_coh: Arr, mat_tan: Arr, mat_cap: Arr):
+                     mat_mu: Arr, mat_coh: Arr, mat_tan: Arr, mat_cap: Arr, top: Arr):
     re2 = P.re_n * P.re_n
     reach = ti.max(P.re_n, P.re_l)
     for i in range(nw, n):
@@ -70,7 +71,10 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: A
         p[i] = pi
         m = mat[i]
         if P.yield_stress:
-            mu[i] = apparent_viscosity(mat_kind[m], mat_mu[m], mat_coh[m], mat_tan[m], mat_cap[m], pi,
+            ps = pi
+            if mat_kind[m] == BINGHAM:
+                ps = pi - pore_pressure(P, top, xi)
+            mu[i] = apparent_viscosity(mat_kind[m], mat_mu[m], mat_coh[m], mat_tan[m], mat_cap[m], ps,
                                        DIM / P.n0 * grad_u)
         q[i] = -P.bulk * rho[i] * P.c0 * P.l0 * (DIM / P.n0) * div
         wdist[i] = dw

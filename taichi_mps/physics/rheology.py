@@ -2,7 +2,8 @@
 
 Bingham (Shakibaeinia & Jin 2012, eqs 9-12): tau = tau_y + mu_B gamma_dot once yielded, so the
 apparent viscosity is mu = mu_B + tau_y / gamma_dot, regularised by a cap: mu <= max_viscosity.
-Yield stress (Mohr-Coulomb): tau_y = c + p tan(phi), with p the particle's (non-negative) pressure.
+Yield stress (Mohr-Coulomb): tau_y = c + p_s tan(phi), with p_s the particle's (non-negative)
+effective pressure: the total pressure less the pore-water pressure of pore_pressure.py.
 gamma_dot = sqrt(2 D:D) from the strain-rate tensor D = (grad u + grad u^T)/2, grad u taken with the
 MPS gradient (eq 5, consistent form) in the number-density pass.
 The viscous term is explicit, so the time step obeys the viscous limit with max_viscosity.
@@ -38,3 +39,14 @@ def material_tables(materials):
     cap = np.array([m["max_viscosity"] if m["rheology"] == "bingham" else m["viscosity"]
                     for m in materials], float)
     return kind, mu, coh, tan_phi, cap
+
+
+
+
+def pore_fluid_index(names, materials):
+    """Index in ``names`` of the pore fluid of the Bingham materials, -1 for dry sand; the loader has resolved each Bingham material's `pore_fluid` to one name or
+    "none" (scene/load.py)."""
+    for m in (materials[n] for n in names):
+        if m["rheology"] == "bingham" and m.get("pore_fluid", "none") in names:
+            return names.index(m["pore_fluid"])
+    return -1

@@ -310,6 +310,16 @@ def _check_semantics(s):
             if it["material"] not in mats:
                 raise err(f"{where}.{i}.material", f"material {it['material']!r} is not defined",
                           _defined(mats))
+    for name, m in mats.items():
+        pf = m["pore_fluid"]
+        if m["rheology"] == "bingham" and pf not in ("auto", "none"):
+            if pf not in mats:
+                raise err(f"materials.{name}.pore_fluid", f"material {pf!r} is not defined",
+                          '"auto", "none" or ' + _defined(mats))
+            if mats[pf]["rheology"] != "newtonian":
+                raise err(f"materials.{name}.pore_fluid", f"{pf!r} is not a Newtonian fluid",
+                          '"auto", "none" or a Newtonian material such as water')
+    _resolve_pore_fluids(s)
     for i, w in enumerate(s.walls):
         if w["shape"] in ("tank", "box"):
             if not (w["min"][0] < w["max"][0] and w["min"][1] < w["max"][1]):
@@ -378,6 +388,24 @@ def _check_semantics(s):
     if not s.fluids and not s.emitters and not any(w.get("fill") for w in s.walls):
         raise err("fluids", "the scene has no material to simulate",
                   "at least one [[fluids]] region, [[emitters]] inlet or filled hopper")
+
+
+def _resolve_pore_fluids(s):
+    """Replace "auto" by the densest Newtonian material lighter than the sand (or "none"); the solver
+    keeps one water table, so Bingham materials must agree on their pore fluid."""
+    chosen = set()
+    for name, m in s.materials.items():
+        if m["rheology"] != "bingham":
+            continue
+        if m["pore_fluid"] == "auto":
+            lighter = [(o["density"], n) for n, o in s.materials.items()
+                       if o["rheology"] == "newtonian" and o["density"] < m["density"]]
+            m["pore_fluid"] = max(lighter)[1] if lighter else "none"
+        if m["pore_fluid"] != "none":
+            chosen.add(m["pore_fluid"])
+    if len(chosen) > 1:
+        raise s.error("materials", "the sand materials have different pore fluids: " + ", ".join(sorted(chosen)),
+                      "one pore_fluid for every Bingham material")
 
 
 def _defined(mats):

@@ -147,6 +147,10 @@ MATERIAL = Table("materials", "A material, named by the table: [materials.water]
                           "pressure.", "deg", default=30.0, min=0.0, max=60.0),
     "max_viscosity": Key("float", "Bingham: cap of the regularised apparent viscosity.", "Pa s",
                          default=200.0, min=0.0, min_exclusive=True, max=1e7),
+    "pore_fluid": Key("str", "Bingham: the material filling the pores of submerged sand; the yield stress "
+                      "takes the total pressure less its hydrostatic pressure. \"auto\": the densest "
+                      "Newtonian material lighter than this one; \"none\": dry sand (total pressure).",
+                      default="auto"),
     "color": Key("color", "Colour in videos: \"#rrggbb\" or [r, g, b] (0-255).", default=None,
                  default_doc="by name: water blue, sand ochre, else a palette"),
 }, named=True, required=True)

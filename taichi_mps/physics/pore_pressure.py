@@ -1,0 +1,69 @@
+"""Pore-water pressure, so that the yield stress of submerged sand sees the intergranular pressure.
+
+The grains of saturated sand are held together by the effective stress, the total stress less the
+pressure of the water in the pores (Terzaghi). A sand particle of WC-MPS carries the total pressure of
+the mixture, so the Mohr-Coulomb yield stress (rheology.py) is taken on
+
+    p_s = p - p_w,      p_w = rho_w |g| max(0, h(x) - y),
+
+the hydrostatic pressure of the pore fluid below its free surface h(x). The free surface is found per
+vertical column of width l0: h is the top of the highest pore-fluid particle in the column (its centre
+plus half a spacing); columns holding no pore fluid (under an emerged sand body, or where sand fills
+the whole column) take the level of the nearest column that holds some, i.e. the water table runs on
+horizontally under them. With no pore fluid anywhere, p_w = 0 and the sand is dry. The hydrostatic
+form neglects the seepage pressure of a flowing pore fluid; docs/rheology.md discusses when that
+matters. Gravity is taken along -y.
+"""
+import taichi as ti
+
+from .grid import Arr, VecArr
+from .params import StepParams
+
+NO_LEVEL = -1.0e30
+
+
+@ti.kernel
+def water_table(P: StepParams, nw: ti.i32, n: ti.i32, pos: VecArr, mat: Arr, top: Arr):
+    """h per column into ``top``: highest pore-fluid particle top, gaps filled from the nearest."""
+    for c in range(P.ncol):
+        top[c] = NO_LEVEL
+    for i in range(nw, n):
+        if mat[i] == P.pore_mat:
+            c = ti.math.clamp(ti.cast(ti.floor((pos[i].x - P.col_x0) / P.l0), ti.i32), 0, P.ncol - 1)
+            ti.atomic_max(top[c], pos[i].y + 0.5 * P.l0)
+    # fill the gaps from the nearest column with a level, splitting each gap at its middle (one
+    # serial task: a few hundred columns)
+    for _ in range(1):
+        found = -1
+        for c in range(P.ncol):
+            if top[c] > 0.5 * NO_LEVEL:
+                if found < 0:
+                    for k in range(c):
+                        top[k] = top[c]
+                else:
+                    mid = (found + c + 1) // 2
+                    for k in range(found + 1, c):
+                        top[k] = ti.select(k < mid, top[found], top[c])
+                found = c
+        if found >= 0:
+            for k in range(found + 1, P.ncol):
+                top[k] = top[found]
+
+
+@ti.func
+def pore_pressure(P: StepParams, top: ti.template(), x):
+    """p_w at x, hydrostatic below the column's pore-fluid level (0 when the scene has none)."""
+    pw = 0.0
+    if P.pore_mat >= 0:
+        c = ti.math.clamp(ti.cast(ti.floor((x.x - P.col_x0) / P.l0), ti.i32), 0, P.ncol - 1)
+        h = top[c]
+        if h > 0.5 * NO_LEVEL:
+            pw = P.pore_rho * ti.max(-P.gravity.y, 0.0) * ti.max(h - x.y, 0.0)
+    return pw
+
+
+@ti.kernel
+def sample(P: StepParams, top: Arr, pts: VecArr, out: Arr):
+    """p_w at given points (tests and output; not in the step loop)."""
+    for k in range(pts.shape[0]):
+        out[k] = pore_pressure(P, top, pts[k])

@@ -1,0 +1,85 @@
+"""The pore-water pressure behind the effective-stress yield of submerged sand (pore_pressure.py):
+hydrostatic below the water table, zero above it and in dry sand, and the water table carried on
+under sand that rises out of the water."""
+import numpy as np
+import taichi as ti
+
+from conftest import BASE
+
+SAND = """
+[materials.sand]
+density = 2000.0
+rheology = "bingham"
+viscosity = 0.1
+friction_angle = 30.0
+max_viscosity = 1000.0
+"""
+
+
+def _simulation(tmp_path, body, name="s.toml"):
+    from taichi_mps.scene.build import build_particles
+    from taichi_mps.scene.load import load_scene
+    from taichi_mps.simulation import Simulation
+    path = tmp_path / name
+    path.write_text(BASE + SAND + body)
+    scene = load_scene(path)
+    scene.solver["start"] = "rest"
+    return Simulation(scene, build_particles(scene))
+
+
+def _pore(sim, pts):
+    from taichi_mps.physics import pore_pressure
+    p = ti.Vector.ndarray(2, sim.state.real, len(pts))
+    p.from_numpy(np.asarray(pts, sim.state.np_real))
+    out = ti.ndarray(sim.state.real, len(pts))
+    pore_pressure.sample(sim.params(0.0), sim.water_top, p, out)
+    return out.to_numpy()
+
+
+TANK = """
+[[walls]]
+shape = "tank"
+min = [0.0, 0.0]
+max = [0.3, 0.3]
+
+[[fluids]]
+material = "sand"
+min = [0.1, 0.0]
+max = [0.2, {sand_top}]
+
+[[fluids]]
+material = "water"
+min = [0.0, 0.0]
+max = [0.3, 0.1]
+"""
+
+
+def test_hydrostatic_below_the_water_table(ti_session, tmp_path):
+    """Sand under 0.06 m of water: p_w = rho_w g (h - y) at any depth, 0 above the surface h = 0.1 m."""
+    sim = _simulation(tmp_path, TANK.format(sand_top=0.04))
+    assert sim.pore_mat == sim.particles.material_names.index("water")
+    pts = [[0.15, 0.01], [0.15, 0.035], [0.05, 0.05], [0.15, 0.12]]
+    expected = 1000.0 * 9.81 * np.maximum(0.1 - np.array(pts)[:, 1], 0.0)
+    np.testing.assert_allclose(_pore(sim, pts), expected, rtol=1e-4, atol=1e-3)
+
+
+def test_water_table_runs_on_under_emerged_sand(ti_session, tmp_path):
+    """Sand rising above the water (no water particle in its columns) still has the pore pressure of
+    the surrounding water level below it."""
+    sim = _simulation(tmp_path, TANK.format(sand_top=0.16))
+    pts = [[0.15, 0.02], [0.12, 0.08], [0.15, 0.14]]
+    expected = 1000.0 * 9.81 * np.maximum(0.1 - np.array(pts)[:, 1], 0.0)
+    np.testing.assert_allclose(_pore(sim, pts), expected, rtol=1e-4, atol=1e-3)
+
+
+def test_dry_sand_has_no_pore_pressure(ti_session, tmp_path):
+    """With pore_fluid = "none" the yield sees the total pressure; with no water particles (yet: an
+    emitter may bring some) the pore pressure is zero."""
+    body = TANK.format(sand_top=0.04)
+    wet = BASE + SAND.replace("max_viscosity", 'pore_fluid = "none"\nmax_viscosity') + body
+    (tmp_path / "none.toml").write_text(wet)
+    from taichi_mps.scene.load import load_scene
+    assert load_scene(tmp_path / "none.toml").materials["sand"]["pore_fluid"] == "none"
+    dry = body.split("[[fluids]]\nmaterial = \"water\"")[0]
+    sim = _simulation(tmp_path, dry, "dry.toml")
+    assert np.all(_pore(sim, [[0.15, 0.01], [0.15, 0.03]]) == 0.0)
