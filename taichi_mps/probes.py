@@ -33,6 +33,9 @@ def _pressure(pos: VecArr, mat: Arr, p: Arr, nw: ti.i32, n: ti.i32, at: ti.math.
               out: Arr):
     out[0] = 0.0
     out[1] = 0.0
+    # one thread, in index order: a float sum by atomics would change in its last bits from run to
+    # run (solver.deterministic); this runs at output times only
+    ti.loop_config(serialize=True)
     for i in range(nw, n):
         if mat[i] >= 0:
             r = (pos[i] - at).norm()

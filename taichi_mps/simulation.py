@@ -58,7 +58,8 @@ class Simulation:
         lo = np.minimum(self.dmin, particles.wall_position.min(axis=0) if nw else self.dmin)
         hi = np.maximum(self.dmax, particles.wall_position.max(axis=0) if nw else self.dmax)
         self.grid = CellGrid(lo, hi, (max(self.re_n, self.re_l) + CELL_MARGIN * l0) / REACH, self.capacity,
-                             particles.periodic_x, (self.dmin[0], self.dmax[0]))
+                             particles.periodic_x, (self.dmin[0], self.dmax[0]),
+                             deterministic=cfg.get("deterministic", False))
         # the water table of submerged sand (pore_pressure.py): one column per spacing
         import taichi as ti
         self.pore_mat = pore_fluid_index(names, scene.materials)

@@ -6,6 +6,11 @@ candidate places per particle against 117 for 3 x 3 cells of a whole support). T
 stencil is clamped at the grid edges and wrapped along x when the domain is periodic. Taichi's
 PrefixSumExecutor is CUDA/Vulkan-only, hence the scan here: per-block sums in parallel, a short serial
 scan of the block sums, then per-block exclusive scans in parallel.
+
+Deterministic mode (solver.deterministic): the slot of a particle within its cell comes from an atomic
+counter, so the in-cell order, and with it the order of every neighbour sum, depends on thread
+timing. With ``CellGrid(deterministic=True)`` each cell's slice is then sorted by particle index, which
+makes the order, and so every floating-point sum over neighbours, the same in every run.
 """
 import math
 
@@ -127,10 +132,29 @@ def _place(n: ti.i32, cell: Arr, rank: Arr, start: Arr, order: Arr):
             order[start[cell[i]] + rank[i]] = i
 
 
-class CellGrid:
-    """Cell list over a fixed box; `build` sorts particle indices by cell (`order`, `start`)."""
+@ti.kernel
+def _sort_cells(ncell: ti.i32, start: Arr, order: Arr):
+    """Insertion sort of each cell's slice of ``order`` by particle index (a cell holds a handful)."""
+    for c in range(ncell):
+        a = start[c]
+        for k in range(a + 1, start[c + 1]):
+            v = order[k]
+            m = k
+            while m > a:
+                if order[m - 1] <= v:
+                    break
+                order[m] = order[m - 1]
+                m -= 1
+            order[m] = v
 
-    def __init__(self, lo, hi, cell_size, capacity, periodic_x=False, period_range=None):
+
+class CellGrid:
+    """Cell list over a fixed box; `build` sorts particle indices by cell (`order`, `start`), in a
+    canonical in-cell order (by index) when ``deterministic``."""
+
+    def __init__(self, lo, hi, cell_size, capacity, periodic_x=False, period_range=None,
+                 deterministic=False):
+        self.deterministic = bool(deterministic)
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
         if periodic_x:
             x0, x1 = period_range
@@ -162,6 +186,8 @@ class CellGrid:
         _count(self.info, pos, mat, first, n, self.cell, self.rank, self.count)
         exclusive_scan(self.count, self.start, self.block, self.ncell)
         _place(n, self.cell, self.rank, self.start, self.order)
+        if self.deterministic:
+            _sort_cells(self.ncell, self.start, self.order)
 
     def live_count(self):
         return int(self.start[self.ncell])

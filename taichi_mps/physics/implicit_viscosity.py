@@ -11,6 +11,10 @@ beta = 1 + s_j/d_i as in viscosity.py; f is the explicit noise damping). Multipl
 rho_i makes the operator symmetric positive definite (K is a weighted graph Laplacian plus a
 non-negative diagonal), so conjugate gradients apply; the Jacobi preconditioner is its diagonal.
 The time step is then set by the acoustic and advective limits alone.
+
+The dot products of CG are summed in a fixed order (per-particle terms, then sums over fixed chunks of
+particles, then a serial sum of the chunks), never by float atomics whose order follows thread timing:
+the iterates, and so every run of a scene, are reproducible bit for bit (solver.deterministic).
 """
 import taichi as ti
 
@@ -18,6 +22,10 @@ from .grid import SPANS, Arr, GridInfo, VecArr, cell_of, min_image, neighbour_sp
 from .kernel import weight
 from .params import DIM, StepParams
 from .viscosity import face_distance, harmonic_mean
+
+SUM_CHUNK = 256       # particles per partial sum of the fixed-order reductions
+Vec64 = ti.types.vector(2, ti.f64)
+Vec64Arr = ti.types.ndarray(dtype=Vec64, ndim=1)
 
 
 @ti.kernel
@@ -63,45 +71,65 @@ def apply_operator(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr
 
 @ti.kernel
 def start_cg(nw: ti.i32, n: ti.i32, mat: Arr, rho: Arr, vel: VecArr, acc: VecArr, ax: VecArr,
-             diag: Arr, r: VecArr, z: VecArr, p: VecArr, dt: float, sums: Arr):
-    """r = b - A x0 with b = rho (u + dt acc_explicit), x0 = u; z = r / diag; p = z; sums = (r.z, b.b)."""
-    sums[0] = 0.0
-    sums[1] = 0.0
+             diag: Arr, r: VecArr, z: VecArr, p: VecArr, dt: float, terms: Vec64Arr):
+    """r = b - A x0 with b = rho (u + dt acc_explicit), x0 = u; z = r / diag; p = z;
+    terms = (r.z, b.b / diag) per particle, for fixed_order_sum."""
     for i in range(nw, n):
-        if mat[i] < 0:
-            continue
-        b = rho[i] * (vel[i] + dt * acc[i])
-        ri = b - ax[i]
-        zi = ri / diag[i]
-        r[i] = ri
-        z[i] = zi
-        p[i] = zi
-        ti.atomic_add(sums[0], ri.dot(zi))
-        ti.atomic_add(sums[1], b.dot(b) / diag[i])
+        t = Vec64(0.0, 0.0)
+        if mat[i] >= 0:
+            b = rho[i] * (vel[i] + dt * acc[i])
+            ri = b - ax[i]
+            zi = ri / diag[i]
+            r[i] = ri
+            z[i] = zi
+            p[i] = zi
+            t = Vec64(ri.dot(zi), b.dot(b) / diag[i])
+        terms[i] = t
 
 
 @ti.kernel
-def dot_p_ap(nw: ti.i32, n: ti.i32, mat: Arr, p: VecArr, ap: VecArr, sums: Arr):
-    sums[2] = 0.0
+def dot_p_ap(nw: ti.i32, n: ti.i32, mat: Arr, p: VecArr, ap: VecArr, terms: Vec64Arr):
+    """terms = (p.Ap, 0) per particle."""
     for i in range(nw, n):
+        t = Vec64(0.0, 0.0)
         if mat[i] >= 0:
-            ti.atomic_add(sums[2], p[i].dot(ap[i]))
+            t[0] = p[i].dot(ap[i])
+        terms[i] = t
 
 
 @ti.kernel
 def step_cg(nw: ti.i32, n: ti.i32, mat: Arr, diag: Arr, x: VecArr, r: VecArr, z: VecArr, p: VecArr,
-            ap: VecArr, alpha: float, sums: Arr):
-    """x += alpha p; r -= alpha A p; z = r / diag; sums[3] = r.z."""
-    sums[3] = 0.0
+            ap: VecArr, alpha: float, terms: Vec64Arr):
+    """x += alpha p; r -= alpha A p; z = r / diag; terms = (r.z, 0) per particle."""
     for i in range(nw, n):
-        if mat[i] < 0:
-            continue
-        x[i] += alpha * p[i]
-        ri = r[i] - alpha * ap[i]
-        zi = ri / diag[i]
-        r[i] = ri
-        z[i] = zi
-        ti.atomic_add(sums[3], ri.dot(zi))
+        t = Vec64(0.0, 0.0)
+        if mat[i] >= 0:
+            x[i] += alpha * p[i]
+            ri = r[i] - alpha * ap[i]
+            zi = ri / diag[i]
+            r[i] = ri
+            z[i] = zi
+            t[0] = ri.dot(zi)
+        terms[i] = t
+
+
+@ti.kernel
+def fixed_order_sum(nw: ti.i32, n: ti.i32, terms: Vec64Arr, partial: Vec64Arr, sums: Arr, slot: ti.i32):
+    """sums[slot], sums[slot + 1] = the two components of terms summed over [nw, n), in an order that
+    depends on n only: chunks of SUM_CHUNK in parallel, then the chunk sums serially."""
+    chunks = (n - nw + SUM_CHUNK - 1) // SUM_CHUNK
+    for c in range(chunks):
+        s = Vec64(0.0, 0.0)
+        for i in range(nw + c * SUM_CHUNK, ti.min(nw + (c + 1) * SUM_CHUNK, n)):
+            s += terms[i]
+        partial[c] = s
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        s = Vec64(0.0, 0.0)
+        for c in range(chunks):
+            s += partial[c]
+        sums[slot] = s[0]
+        sums[slot + 1] = s[1]
 
 
 @ti.kernel
@@ -131,6 +159,8 @@ class ImplicitViscosity:
         self.x, self.r, self.z, self.p, self.ap = vec(), vec(), vec(), vec(), vec()
         self.diag = ti.ndarray(real, capacity)
         self.sums = ti.ndarray(ti.f64, 4)
+        self.terms = ti.Vector.ndarray(2, ti.f64, capacity)
+        self.partial = ti.Vector.ndarray(2, ti.f64, capacity // SUM_CHUNK + 1)
         self.tolerance = tolerance
         self.max_iterations = max_iterations
         self.iterations = 0       # total over the run
@@ -143,7 +173,9 @@ class ImplicitViscosity:
                 s.wall_depth)
         _copy(nw, n, s.mat, s.vel, self.x)
         apply_operator(*args, self.x, self.ap, self.diag, 1)
-        start_cg(nw, n, s.mat, s.rho, s.vel, s.acc, self.ap, self.diag, self.r, self.z, self.p, dt, self.sums)
+        start_cg(nw, n, s.mat, s.rho, s.vel, s.acc, self.ap, self.diag, self.r, self.z, self.p, dt,
+                 self.terms)
+        fixed_order_sum(nw, n, self.terms, self.partial, self.sums, 0)
         sums = self.sums.to_numpy()
         rz, bb = float(sums[0]), float(sums[1])
         # converged when the residual has fallen by `tolerance` from its start (r0 = dt times the
@@ -153,12 +185,15 @@ class ImplicitViscosity:
         k = 0
         while rz > goal and k < self.max_iterations:
             apply_operator(*args, self.p, self.ap, self.diag, 0)
-            dot_p_ap(nw, n, s.mat, self.p, self.ap, self.sums)
+            dot_p_ap(nw, n, s.mat, self.p, self.ap, self.terms)
+            fixed_order_sum(nw, n, self.terms, self.partial, self.sums, 2)
             pap = float(self.sums[2])
             if pap <= 0.0:
                 break
-            step_cg(nw, n, s.mat, self.diag, self.x, self.r, self.z, self.p, self.ap, rz / pap, self.sums)
-            rz_new = float(self.sums[3])
+            step_cg(nw, n, s.mat, self.diag, self.x, self.r, self.z, self.p, self.ap, rz / pap,
+                    self.terms)
+            fixed_order_sum(nw, n, self.terms, self.partial, self.sums, 2)
+            rz_new = float(self.sums[2])
             next_direction(nw, n, s.mat, self.z, self.p, rz_new / rz)
             rz = rz_new
             k += 1

@@ -134,6 +134,9 @@ SOLVER = Table("solver", "Numerical method settings; every key has a validated d
                          default=MAX_PARTICLES_DEFAULT, min=1, max=10**9),
     "divergence_speed": Key("float", "Stop as diverged when a speed exceeds this multiple of c0.",
                             default=2.0, min=0.5, max=100.0),
+    "deterministic": Key("bool", "Reproducible runs: neighbour sums in a fixed order, so two runs on one "
+                         "machine and backend give identical final.npz bytes (costs some speed, see "
+                         "docs/performance.md).", default=False),
 })
 
 MATERIAL = Table("materials", "A material, named by the table: [materials.water], [materials.sand].", {
