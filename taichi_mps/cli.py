@@ -27,7 +27,8 @@ def build_parser():
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     run = sub.add_parser("run", help="run a scene and write probes.csv, run.json, final.npz, video",
                          description="Run a scene. Outputs go to --out (default out/<scene stem>).")
-    run.add_argument("scene", help="scene file (.toml), or the name of a bundled scene")
+    run.add_argument("scene", nargs="?", help="scene file (.toml), or the name of a bundled scene "
+                     "(with --resume: optional, the run's own)")
     run.add_argument("--out", metavar="DIR", help="run directory (created); default out/<scene stem>")
     run.add_argument("--arch", choices=ARCHS, default="cpu", help="Taichi backend (default cpu)")
     run.add_argument("--end-time", type=float, metavar="T", help="override scene.end_time [s]")
@@ -36,6 +37,12 @@ def build_parser():
                           "(repeatable), e.g. --set scene.spacing=0.005")
     run.add_argument("--no-video", action="store_true", help="do not write the video")
     run.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    run.add_argument("--checkpoint-every", type=_float_in(1e-9, 1e12), metavar="T",
+                     help="write RUN_DIR/checkpoint.npz every T seconds of simulated time (at output "
+                          "times) and at the end; a Ctrl-C always leaves one")
+    run.add_argument("--resume", metavar="RUN_DIR",
+                     help="continue the run in RUN_DIR from its checkpoint.npz (the same scene and --set "
+                          "overrides; --end-time may extend it)")
     chk = sub.add_parser("check", help="validate a scene and build its particles, without stepping",
                          description="Parse, validate and build a scene; print a summary.")
     chk.add_argument("scene", help="scene file (.toml), or the name of a bundled scene")
@@ -146,6 +153,10 @@ def main(argv=None):
             return render(args)
         if args.command == "compare":
             return compare(args)
+        if args.command == "run" and args.resume:
+            return resume(args)
+        if args.scene is None:
+            raise UsageError("run: a SCENE is required (or --resume RUN_DIR)")
         path = resolve_scene(args.scene)
         from .scene.load import load_scene
         scene = load_scene(path, args.overrides)
@@ -256,12 +267,16 @@ def check(scene):
     return EXIT_OK
 
 
+def _end_time(scene, value):
+    """--end-time, validated like scene.end_time in the file (finite, within the schema's range)."""
+    from .scene.load import _value
+    from .scene.schema import SCENE
+    return _value(SCENE.keys["end_time"], value, "--end-time", scene.path)
+
+
 def run(scene, args):
     if args.end_time is not None:
-        from .scene.load import _value
-        from .scene.schema import SCENE
-        # validated like scene.end_time in the file (finite, within the schema's range)
-        args.end_time = _value(SCENE.keys["end_time"], args.end_time, "--end-time", scene.path)
+        args.end_time = _end_time(scene, args.end_time)
         scene.scene["end_time"] = args.end_time
         scene.output["every"] = args.end_time / 100.0 if scene.every_derived else \
             min(scene.output["every"], args.end_time)
@@ -269,8 +284,40 @@ def run(scene, args):
     _writable(out)
     particles = _prepare(scene)
     init_taichi(args.arch, scene.solver["precision"])
+    from . import checkpoint
     from .runner import run_scene      # after init: the kernels' struct types take its precision
-    return run_scene(scene, particles, out, args.arch, video=not args.no_video, quiet=args.quiet)
+    return run_scene(scene, particles, out, args.arch, video=not args.no_video, quiet=args.quiet,
+                     checkpoint_every=args.checkpoint_every,
+                     origin=checkpoint.origin(scene.path, args.overrides))
+
+
+def resume(args):
+    """``run --resume RUN_DIR``: rebuild the run's scene, check it is the one the checkpoint was
+    written with, restore the state and go on to the end time (the recorded one, or --end-time)."""
+    from . import checkpoint
+    from .scene.load import load_scene
+    run_dir = Path(args.resume)
+    ck = checkpoint.read(run_dir)
+    if args.out and Path(args.out).resolve() != run_dir.resolve():
+        raise UsageError(f"--out {args.out}: a resumed run continues in its own folder {run_dir}")
+    meta = ck.meta
+    path = resolve_scene(args.scene) if args.scene else Path(meta["scene_file"])
+    overrides = args.overrides or meta["overrides"]
+    checkpoint.check_scene(ck, path, overrides)
+    scene = load_scene(path, overrides)
+    end = meta["end_time"] if args.end_time is None else _end_time(scene, args.end_time)
+    if end < meta["sim"]["time"] * (1 - 1e-12):
+        raise UsageError(f"--end-time {end:g}: before the checkpoint at t = {meta['sim']['time']:g} s "
+                         "(expected a later end time)")
+    scene.scene["end_time"] = end
+    scene.output["every"] = meta["every"]          # the run's output cadence, whatever the end
+    _writable(run_dir)
+    particles = _prepare(scene)
+    init_taichi(args.arch, scene.solver["precision"])
+    from .runner import run_scene
+    return run_scene(scene, particles, run_dir, args.arch, video=meta["video"] and not args.no_video,
+                     quiet=args.quiet, checkpoint_every=args.checkpoint_every or meta["checkpoint_every"],
+                     origin={k: meta[k] for k in ("scene_file", "overrides", "scene_sha256")}, resume=ck)
 
 
 def render(args):

@@ -3,6 +3,11 @@
 Every file is valid at every moment: probe rows are flushed as they are written, run.json is
 replaced atomically (status "running" until the end), and the video is finalised whatever ends the
 run.
+
+A resumed run (``resume=`` the ``output`` part of a checkpoint, see checkpoint.py) continues the files
+of its run folder: probes.csv is cut back to its length at the checkpoint and appended to, snapshots and
+VTK files after it are dropped, and the video is rewritten with its frames up to the checkpoint (decoded
+and encoded once more: an MP4 cannot be appended to) before the new frames follow.
 """
 import contextlib
 import csv
@@ -20,30 +25,56 @@ from .probes import format_value
 
 class RunOutput:
     def __init__(self, out_dir, scene, probe_names, material_names, wall_position, video=True,
-                 window=None, arch="cpu"):
+                 window=None, arch="cpu", resume=None):
         self.dir = Path(out_dir)
         self.scene = scene
         self.material_names = list(material_names)
         self.wall_position = np.asarray(wall_position)
         self.arch = arch
         self.dir.mkdir(parents=True, exist_ok=True)
-        self._csv_file = open(self.dir / "probes.csv", "w", newline="")
-        self._csv = csv.writer(self._csv_file)
-        self._csv.writerow(["time"] + list(probe_names))
-        self._csv_file.flush()
-        self.snapshot_index = 0
+        csv_path = self.dir / "probes.csv"
+        if resume is None:
+            self._csv_file = open(csv_path, "w", newline="")
+            self._csv = csv.writer(self._csv_file)
+            self._csv.writerow(["time"] + list(probe_names))
+            self._csv_file.flush()
+        else:
+            _cut(csv_path, resume["probes_bytes"])
+            self._csv_file = open(csv_path, "a", newline="")
+            self._csv = csv.writer(self._csv_file)
+        self.snapshot_index = resume["snapshot_index"] if resume else 0
         if scene.output["snapshots"]:
             (self.dir / "snapshots").mkdir(exist_ok=True)
+            if resume:
+                for f in (self.dir / "snapshots").glob("*.npz"):
+                    if f.stem.isdigit() and int(f.stem) >= self.snapshot_index:
+                        f.unlink()
         self.vtk = None
         if scene.output["vtk"]:
             from .vtk import VtkSeries
             self.vtk = VtkSeries(self.dir, self.material_names)
-        self.frame_index = 0
+            if resume:
+                self.vtk.restore(resume["vtk_entries"])
+        self.frame_index = resume["frame_index"] if resume else 0
         self.video = None
         if video and scene.output["video"]:
             from .video import RunVideo
-            self.video = RunVideo(self.dir / scene.output["video"], scene, self.material_names,
-                                  self.wall_position, window, arch)
+            path = self.dir / scene.output["video"]
+            previous = None
+            if resume:
+                previous = _set_aside(path)
+            self.video = RunVideo(path, scene, self.material_names, self.wall_position, window, arch)
+            if previous is not None:
+                self.video.copy_frames(previous, resume["video_frames"])
+                previous.unlink()
+
+    def position(self):
+        """Where each file stands, for a checkpoint (the ``resume`` argument of a later run)."""
+        self._csv_file.flush()
+        return {"probes_bytes": os.path.getsize(self.dir / "probes.csv"),
+                "snapshot_index": self.snapshot_index, "frame_index": self.frame_index,
+                "video_frames": self.video.writer.n_frames if self.video is not None else 0,
+                "vtk_entries": list(self.vtk.entries) if self.vtk is not None else []}
 
     def probe_row(self, time, values):
         self._csv.writerow([format_value(time)] + [format_value(v) for v in values])
@@ -90,6 +121,27 @@ class RunOutput:
             self._csv_file.close()
         if self.video is not None:
             self.video.close()
+
+
+def _cut(path, size):
+    """Truncate a file to its length at a checkpoint (rows written after it are dropped)."""
+    from .errors import UsageError
+    if not path.is_file() or path.stat().st_size < size:
+        raise UsageError(f"{path}: --resume: shorter than at the checkpoint (expected the run's own "
+                         "files, unmodified)")
+    os.truncate(path, size)
+
+
+def _set_aside(path):
+    """Rename the video of the interrupted run to <name>.resume.mp4, the source of its first frames.
+    One left by a resume that itself stopped during the copy is the source again."""
+    aside = path.with_name(path.stem + ".resume" + path.suffix)
+    if aside.exists():
+        return aside
+    if path.exists():
+        os.replace(path, aside)
+        return aside
+    return None
 
 
 @contextlib.contextmanager

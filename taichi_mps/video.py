@@ -32,5 +32,31 @@ class RunVideo:
                                   scalar=scalar, scalar_name=name)
         self.writer.append(img)
 
+    def copy_frames(self, source, count):
+        """Re-encode the first ``count`` frames of the video ``source`` (a resumed run's frames up to
+        its checkpoint) as this video's first frames, without writing them as PNGs again. A source
+        that cannot be decoded (a run killed outright) is reported and skipped."""
+        import sys
+        import imageio.v2 as imageio
+        png_dir, self.writer.png_dir = self.writer.png_dir, None
+        copied = 0
+        try:
+            with imageio.get_reader(str(source), format="FFMPEG") as reader:
+                for frame in reader:
+                    if copied >= count:
+                        break
+                    self.writer.append(np.ascontiguousarray(frame[:, :, :3]))
+                    copied += 1
+        except Exception as e:      # noqa: BLE001 - any decoder failure means the same thing here
+            print(f"warning: {source}: cannot read the video before the checkpoint ({e.__class__.__name__});"
+                  " the continued video starts at the checkpoint", file=sys.stderr)
+        finally:
+            self.writer.png_dir = png_dir
+        if 0 < copied < count:
+            print(f"warning: {source}: {copied} of the {count} frames before the checkpoint could be read",
+                  file=sys.stderr)
+        self.writer.n_frames = max(self.writer.n_frames, count)   # PNG numbering continues
+        return copied
+
     def close(self):
         self.writer.close()

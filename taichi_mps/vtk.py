@@ -35,6 +35,15 @@ class VtkSeries:
         self.entries.append((time, name))
         self._write_pvd()
 
+    def restore(self, entries):
+        """Continue a series (a resumed run): keep ``entries`` [(time, file name)], drop later files."""
+        self.entries = [(float(t), str(n)) for t, n in entries]
+        keep = {n for _, n in self.entries}
+        for f in self.dir.glob("*.vtu"):
+            if f.name not in keep:
+                f.unlink()
+        self._write_pvd()
+
     def _write_pvd(self):
         rows = "\n".join(f'    <DataSet timestep="{t:.9g}" part="0" file="vtk/{n}"/>' for t, n in self.entries)
         text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
