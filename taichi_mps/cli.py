@@ -49,6 +49,26 @@ def build_parser():
     chk.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
                      help="override a scene key by dotted path (repeatable)")
     sub.add_parser("scenes", help="list the bundled scenes")
+    swp = sub.add_parser("sweep", help="run a scene for every combination of varied keys, in parallel",
+                         description="Run the scene once per combination of the --vary values (each "
+                         "exactly `taichi-mps run` with those --set overrides, on one core), into "
+                         "DIR/<key>=<value>__.../, then write DIR/summary.csv (the final probe values) "
+                         "and, with matplotlib, DIR/<key>.png. Exit 0 all completed, 1 a run failed, "
+                         "3 a run diverged (and none failed otherwise).")
+    swp.add_argument("scene", help="scene file (.toml), or the name of a bundled scene")
+    swp.add_argument("--vary", action="append", default=[], required=True, metavar="KEY=V1,V2,...",
+                     help="a key by dotted path and its values, each read as TOML like --set (repeatable; "
+                          "commas inside [...] do not split)")
+    swp.add_argument("--out", metavar="DIR", help="sweep folder (created); default out/<scene stem>-sweep")
+    swp.add_argument("--jobs", type=_int_in(1, 4096), metavar="N",
+                     help="runs at a time, one core each (default: the number of cores)")
+    swp.add_argument("--cluster", metavar="tcp://HOST:PORT",
+                     help="submit the runs to this Dask distributed scheduler instead (needs the cluster "
+                          "extra: pip install 'taichi-mps[cluster]')")
+    swp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                     help="override a scene key in every run (repeatable)")
+    swp.add_argument("--no-video", action="store_true", help="the runs write no video")
+    swp.add_argument("--quiet", action="store_true", help="no progress lines")
 
     ren = sub.add_parser("render", help="re-render a run's snapshots into a new MP4, without rerunning",
                          description="Render RUN_DIR/snapshots/*.npz (a run with output.snapshots = true) "
@@ -153,6 +173,8 @@ def main(argv=None):
             return render(args)
         if args.command == "compare":
             return compare(args)
+        if args.command == "sweep":
+            return sweep(args)
         if args.command == "run" and args.resume:
             return resume(args)
         if args.scene is None:
@@ -318,6 +340,12 @@ def resume(args):
     return run_scene(scene, particles, run_dir, args.arch, video=meta["video"] and not args.no_video,
                      quiet=args.quiet, checkpoint_every=args.checkpoint_every or meta["checkpoint_every"],
                      origin={k: meta[k] for k in ("scene_file", "overrides", "scene_sha256")}, resume=ck)
+
+
+def sweep(args):
+    from .sweep import sweep as run_sweep
+    return run_sweep(resolve_scene(args.scene), args.vary, args.overrides, out=args.out, jobs=args.jobs,
+                     cluster=args.cluster, video=not args.no_video, quiet=args.quiet)
 
 
 def render(args):
