@@ -2,6 +2,7 @@
 counts. Prints fluid particle-steps per second (compile excluded), the time per step split by phase,
 bytes per particle and the first step's compile time; `--write` puts the table into
 docs/performance.md. Run on purpose: python bench/run.py [--sizes 10k,40k,160k] [--steps 50]
+[--set KEY=VALUE]... (scene overrides, e.g. --set solver.deterministic=true)
 """
 import argparse
 import datetime
@@ -24,13 +25,13 @@ def spacing_for(n):
     return math.sqrt(2.0 / n)          # a 1 x 2 m column holds 2 / l0^2 particles
 
 
-def measure(n_target, steps, arch):
+def measure(n_target, steps, arch, overrides=()):
     import taichi as ti
     from taichi_mps.scene.build import build_particles
     from taichi_mps.scene.load import load_scene
     from taichi_mps.simulation import Simulation
     l0 = spacing_for(n_target)
-    scene = load_scene(ROOT / "bench" / "dam_break_bench.toml", [f"scene.spacing={l0:.6g}"])
+    scene = load_scene(ROOT / "bench" / "dam_break_bench.toml", [f"scene.spacing={l0:.6g}", *overrides])
     sim = Simulation(scene, build_particles(scene))
     t0 = time.perf_counter()
     sim.step()
@@ -78,13 +79,15 @@ def main():
     ap.add_argument("--steps", type=int, default=50)
     ap.add_argument("--arch", default="cpu")
     ap.add_argument("--write", action="store_true", help="write the table into docs/performance.md")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="overrides",
+                    help="override a key of the bench scene (repeatable)")
     a = ap.parse_args()
     from taichi_mps.cli import init_taichi
     init_taichi(a.arch, "f32")
     sizes = [int(float(s.lower().replace("k", "e3").replace("m", "e6"))) for s in a.sizes.split(",")]
     results = []
     for n in sizes:
-        r = measure(n, a.steps, a.arch)
+        r = measure(n, a.steps, a.arch, a.overrides)
         results.append(r)
         print(f"{r['particles']:>9,d} particles  {r['rate'] / 1e6:6.2f} M particle-steps/s  "
               f"{r['ms_per_step']:7.1f} ms/step  compile {r['compile_s']:.1f} s  "
