@@ -86,6 +86,14 @@ class Simulation:
     # ------------------------------------------------------------ the step
 
     def params(self, dt):
+        """The kernels' StepParams with time step dt: built once (building the struct costs more
+        than a kernel launch), then only dt changes."""
+        if getattr(self, "_params", None) is None:
+            self._params = self._build_params()
+        self._params.dt = dt
+        return self._params
+
+    def _build_params(self, dt=0.0):
         import taichi as ti
         c = self.cfg
         return StepParams(l0=self.l0, re_n=self.re_n, re_l=self.re_l, n0=self.n0, n0_lap=self.n0_lap,
@@ -134,7 +142,8 @@ class Simulation:
         self._pressure(P)
         mark("number density and pressure")
         pressure.pressure_correction(g.info, P, nw, n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
-                                     s.p, s.q, s.dvel)
+                                     s.p, s.q, s.dvel, s.mu, s.mat_kind, s.mat_mu, s.mat_coh, s.mat_tan,
+                                     s.mat_cap, self.water_top, s.wnear, s.wall_normal, s.wall_depth)
         mark("pressure gradient")
         integrate.correct(g.info, P, nw, n, s.pos, s.vel, s.acc, s.dvel, s.mat, s.wnear, s.wall_normal,
                           s.wall_depth, s.stats)
@@ -185,8 +194,7 @@ class Simulation:
         if self.pore_mat >= 0:
             pore_pressure.water_table(P, s.n_wall, s.n, s.pos, s.mat, self.water_top)
         pressure.density_pressure(g.info, P, s.n_wall, s.n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
-                                  s.wall_layer, s.nd, s.p, s.q, s.wdist, s.wnear, s.mu, s.mat_kind,
-                                  s.mat_mu, s.mat_coh, s.mat_tan, s.mat_cap, self.water_top)
+                                  s.wall_layer, s.nd, s.p, s.q, s.wdist, s.wnear)
         pressure.wall_pressure(g.info, P, s.n_wall, g.start, g.order, s.pos, s.mat, s.rho, s.p, s.q)
 
     def refresh(self):

@@ -15,6 +15,9 @@ The time step is then set by the acoustic and advective limits alone.
 The dot products of CG are summed in a fixed order (per-particle terms, then sums over fixed chunks of
 particles, then a serial sum of the chunks), never by float atomics whose order follows thread timing:
 the iterates, and so every run of a scene, are reproducible bit for bit (solver.deterministic).
+One CG iteration is one kernel launch (`cg_iteration`): its top-level loops run one after another, the
+scalars alpha and beta pass between them through a small array, and the host reads back only the
+residual to decide when to stop; a solve of a few thousand particles is otherwise bound by launches.
 """
 import taichi as ti
 
@@ -28,82 +31,104 @@ Vec64 = ti.types.vector(2, ti.f64)
 Vec64Arr = ti.types.ndarray(dtype=Vec64, ndim=1)
 
 
-@ti.kernel
-def apply_operator(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
-                   pos: VecArr, mat: Arr, rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr,
-                   wall_depth: Arr, x: VecArr, out: VecArr, diag: Arr, want_diag: ti.i32):
-    """out = rho x + dt K(x); with want_diag also the diagonal rho + dt K_ii into diag."""
+@ti.func
+def operator_row(g: GridInfo, P: StepParams, i, nw, start: ti.template(), order: ti.template(),
+                 pos: ti.template(), mat: ti.template(), mu: ti.template(), wnear: ti.template(),
+                 wall_normal: ti.template(), wall_depth: ti.template(), x: ti.template()):
+    """(sum_j mu_ij (x_i - x_j) w_ij + walls, and the coefficient of x_i in it) for row i of K."""
     re2 = P.re_l * P.re_l
+    xi = pos[i]
+    mui = mu[i]
+    di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
+    c = cell_of(g, xi)
+    acc = ti.math.vec2(0.0, 0.0)
+    dsum = 0.0
+    for s in range(SPANS):
+        span = neighbour_span(g, c, s, start)
+        if span.y > span.x:
+            for k in range(span.x, span.y):
+                j = order[k]
+                if j == i:
+                    continue
+                d = min_image(g, pos[j] - xi)
+                r2 = d.dot(d)
+                if r2 < re2:
+                    w = weight(ti.sqrt(r2), P.re_l)
+                    if j >= nw:
+                        if mat[j] >= 0:
+                            mij = harmonic_mean(mui, mu[j])
+                            acc += mij * (x[i] - x[j]) * w
+                            dsum += mij * w
+                    elif P.no_slip:
+                        b = mui * (1.0 + wall_depth[j] / di) * w
+                        acc += b * x[i]
+                        dsum += b
+    return acc, dsum
+
+
+@ti.kernel
+def start_cg(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr, pos: VecArr,
+             mat: Arr, rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr,
+             vel: VecArr, acc: VecArr, x: VecArr, diag: Arr, r: VecArr, z: VecArr, p: VecArr,
+             terms: Vec64Arr, partial: Vec64Arr, sums: Arr):
+    """x0 = u^n; r = b - A x0 with b = rho (u + dt acc_explicit); z = r / diag; p = z;
+    sums[0] = r.z and sums[1] = b.b / diag, in fixed order."""
     coef = 2.0 * DIM / (P.lam * P.n0_lap) * P.dt
     for i in range(nw, n):
-        if mat[i] < 0:
-            continue
-        xi = pos[i]
-        mui = mu[i]
-        di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
-        c = cell_of(g, xi)
-        acc = ti.math.vec2(0.0, 0.0)
-        dsum = 0.0
-        for s in range(SPANS):
-            span = neighbour_span(g, c, s, start)
-            if span.y > span.x:
-                for k in range(span.x, span.y):
-                    j = order[k]
-                    if j == i:
-                        continue
-                    d = min_image(g, pos[j] - xi)
-                    r2 = d.dot(d)
-                    if r2 < re2:
-                        w = weight(ti.sqrt(r2), P.re_l)
-                        if j >= nw:
-                            if mat[j] >= 0:
-                                mij = harmonic_mean(mui, mu[j])
-                                acc += mij * (x[i] - x[j]) * w
-                                dsum += mij * w
-                        elif P.no_slip:
-                            b = mui * (1.0 + wall_depth[j] / di) * w
-                            acc += b * x[i]
-                            dsum += b
-        out[i] = rho[i] * x[i] + coef * acc
-        if want_diag:
-            diag[i] = rho[i] + coef * dsum
-
-
-@ti.kernel
-def start_cg(nw: ti.i32, n: ti.i32, mat: Arr, rho: Arr, vel: VecArr, acc: VecArr, ax: VecArr,
-             diag: Arr, r: VecArr, z: VecArr, p: VecArr, dt: float, terms: Vec64Arr):
-    """r = b - A x0 with b = rho (u + dt acc_explicit), x0 = u; z = r / diag; p = z;
-    terms = (r.z, b.b / diag) per particle, for fixed_order_sum."""
+        x[i] = vel[i]
     for i in range(nw, n):
         t = Vec64(0.0, 0.0)
         if mat[i] >= 0:
-            b = rho[i] * (vel[i] + dt * acc[i])
-            ri = b - ax[i]
+            kx, dsum = operator_row(g, P, i, nw, start, order, pos, mat, mu, wnear, wall_normal,
+                                    wall_depth, x)
+            diag[i] = rho[i] + coef * dsum
+            b = rho[i] * (vel[i] + P.dt * acc[i])
+            ri = b - (rho[i] * x[i] + coef * kx)
             zi = ri / diag[i]
             r[i] = ri
             z[i] = zi
             p[i] = zi
             t = Vec64(ri.dot(zi), b.dot(b) / diag[i])
         terms[i] = t
+    chunks = (n - nw + SUM_CHUNK - 1) // SUM_CHUNK
+    for ch in range(chunks):
+        partial[ch] = _chunk_sum(terms, nw, n, ch)
+    for _ in range(1):
+        tot = _serial_sum(partial, chunks)
+        sums[0] = tot[0]
+        sums[1] = tot[1]
 
 
 @ti.kernel
-def dot_p_ap(nw: ti.i32, n: ti.i32, mat: Arr, p: VecArr, ap: VecArr, terms: Vec64Arr):
-    """terms = (p.Ap, 0) per particle."""
+def cg_iteration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
+                 pos: VecArr, mat: Arr, rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr,
+                 wall_depth: Arr, diag: Arr, x: VecArr, r: VecArr, z: VecArr, p: VecArr, ap: VecArr,
+                 terms: Vec64Arr, partial: Vec64Arr, sums: Arr):
+    """One preconditioned CG iteration: ap = A p; alpha = r.z / p.ap; x += alpha p; r -= alpha ap;
+    z = r / diag; beta = r.z(new) / r.z; p = z + beta p. sums[0] holds r.z in and out; a direction of
+    zero curvature (converged to round-off) leaves x unchanged."""
+    coef = 2.0 * DIM / (P.lam * P.n0_lap) * P.dt
+    chunks = (n - nw + SUM_CHUNK - 1) // SUM_CHUNK
     for i in range(nw, n):
         t = Vec64(0.0, 0.0)
         if mat[i] >= 0:
-            t[0] = p[i].dot(ap[i])
+            kp, dsum = operator_row(g, P, i, nw, start, order, pos, mat, mu, wnear, wall_normal,
+                                    wall_depth, p)
+            api = rho[i] * p[i] + coef * kp
+            ap[i] = api
+            t[0] = p[i].dot(api)
         terms[i] = t
-
-
-@ti.kernel
-def step_cg(nw: ti.i32, n: ti.i32, mat: Arr, diag: Arr, x: VecArr, r: VecArr, z: VecArr, p: VecArr,
-            ap: VecArr, alpha: float, terms: Vec64Arr):
-    """x += alpha p; r -= alpha A p; z = r / diag; terms = (r.z, 0) per particle."""
+    for ch in range(chunks):
+        partial[ch] = _chunk_sum(terms, nw, n, ch)
+    for _ in range(1):
+        pap = _serial_sum(partial, chunks)[0]
+        sums[4] = 0.0
+        if pap > 0.0:
+            sums[4] = sums[0] / pap
     for i in range(nw, n):
         t = Vec64(0.0, 0.0)
         if mat[i] >= 0:
+            alpha = sums[4]
             x[i] += alpha * p[i]
             ri = r[i] - alpha * ap[i]
             zi = ri / diag[i]
@@ -111,32 +136,35 @@ def step_cg(nw: ti.i32, n: ti.i32, mat: Arr, diag: Arr, x: VecArr, r: VecArr, z:
             z[i] = zi
             t[0] = ri.dot(zi)
         terms[i] = t
-
-
-@ti.kernel
-def fixed_order_sum(nw: ti.i32, n: ti.i32, terms: Vec64Arr, partial: Vec64Arr, sums: Arr, slot: ti.i32):
-    """sums[slot], sums[slot + 1] = the two components of terms summed over [nw, n), in an order that
-    depends on n only: chunks of SUM_CHUNK in parallel, then the chunk sums serially."""
-    chunks = (n - nw + SUM_CHUNK - 1) // SUM_CHUNK
-    for c in range(chunks):
-        s = Vec64(0.0, 0.0)
-        for i in range(nw + c * SUM_CHUNK, ti.min(nw + (c + 1) * SUM_CHUNK, n)):
-            s += terms[i]
-        partial[c] = s
-    ti.loop_config(serialize=True)
+    for ch in range(chunks):
+        partial[ch] = _chunk_sum(terms, nw, n, ch)
     for _ in range(1):
-        s = Vec64(0.0, 0.0)
-        for c in range(chunks):
-            s += partial[c]
-        sums[slot] = s[0]
-        sums[slot + 1] = s[1]
-
-
-@ti.kernel
-def next_direction(nw: ti.i32, n: ti.i32, mat: Arr, z: VecArr, p: VecArr, beta: float):
+        rz_new = _serial_sum(partial, chunks)[0]
+        sums[5] = 0.0
+        if sums[0] > 0.0 and sums[4] != 0.0:
+            sums[5] = rz_new / sums[0]
+        sums[0] = rz_new
     for i in range(nw, n):
         if mat[i] >= 0:
-            p[i] = z[i] + beta * p[i]
+            p[i] = z[i] + sums[5] * p[i]
+
+
+@ti.func
+def _chunk_sum(terms: ti.template(), nw, n, ch):
+    """Sum of terms over chunk ch of SUM_CHUNK particles (fixed order: the reductions do not depend
+    on thread timing)."""
+    s = Vec64(0.0, 0.0)
+    for i in range(nw + ch * SUM_CHUNK, ti.min(nw + (ch + 1) * SUM_CHUNK, n)):
+        s += terms[i]
+    return s
+
+
+@ti.func
+def _serial_sum(partial: ti.template(), chunks):
+    s = Vec64(0.0, 0.0)
+    for ch in range(chunks):
+        s += partial[ch]
+    return s
 
 
 @ti.kernel
@@ -158,7 +186,7 @@ class ImplicitViscosity:
         vec = lambda: ti.Vector.ndarray(2, real, capacity)
         self.x, self.r, self.z, self.p, self.ap = vec(), vec(), vec(), vec(), vec()
         self.diag = ti.ndarray(real, capacity)
-        self.sums = ti.ndarray(ti.f64, 4)
+        self.sums = ti.ndarray(ti.f64, 6)     # r.z, b.b/diag, -, -, alpha, beta
         self.terms = ti.Vector.ndarray(2, ti.f64, capacity)
         self.partial = ti.Vector.ndarray(2, ti.f64, capacity // SUM_CHUNK + 1)
         self.tolerance = tolerance
@@ -171,11 +199,8 @@ class ImplicitViscosity:
         nw, n = s.n_wall, s.n
         args = (g.info, P, nw, n, g.start, g.order, s.pos, s.mat, s.rho, s.mu, s.wnear, s.wall_normal,
                 s.wall_depth)
-        _copy(nw, n, s.mat, s.vel, self.x)
-        apply_operator(*args, self.x, self.ap, self.diag, 1)
-        start_cg(nw, n, s.mat, s.rho, s.vel, s.acc, self.ap, self.diag, self.r, self.z, self.p, dt,
-                 self.terms)
-        fixed_order_sum(nw, n, self.terms, self.partial, self.sums, 0)
+        scratch = (self.terms, self.partial, self.sums)
+        start_cg(*args, s.vel, s.acc, self.x, self.diag, self.r, self.z, self.p, *scratch)
         sums = self.sums.to_numpy()
         rz, bb = float(sums[0]), float(sums[1])
         # converged when the residual has fallen by `tolerance` from its start (r0 = dt times the
@@ -184,26 +209,13 @@ class ImplicitViscosity:
         goal = max((self.tolerance ** 2) * rz, (eps ** 2) * bb)
         k = 0
         while rz > goal and k < self.max_iterations:
-            apply_operator(*args, self.p, self.ap, self.diag, 0)
-            dot_p_ap(nw, n, s.mat, self.p, self.ap, self.terms)
-            fixed_order_sum(nw, n, self.terms, self.partial, self.sums, 2)
-            pap = float(self.sums[2])
-            if pap <= 0.0:
-                break
-            step_cg(nw, n, s.mat, self.diag, self.x, self.r, self.z, self.p, self.ap, rz / pap,
-                    self.terms)
-            fixed_order_sum(nw, n, self.terms, self.partial, self.sums, 2)
-            rz_new = float(self.sums[2])
-            next_direction(nw, n, s.mat, self.z, self.p, rz_new / rz)
-            rz = rz_new
+            cg_iteration(*args, self.diag, self.x, self.r, self.z, self.p, self.ap, *scratch)
+            sums = self.sums.to_numpy()
             k += 1
+            if sums[4] == 0.0:
+                break
+            rz = float(sums[0])
         self.iterations += k
         self.solves += 1
         finish_predictor(nw, n, dt, s.mat, s.pos, s.vel, self.x, s.acc)
         return k
-
-
-@ti.kernel
-def _copy(nw: ti.i32, n: ti.i32, mat: Arr, src: VecArr, dst: VecArr):
-    for i in range(nw, n):
-        dst[i] = src[i]
