@@ -3,15 +3,17 @@
 Three passes per step, at the predicted positions r*:
 1. `density_pressure`: n_i (eq 4), p_i from the Tait equation (eq 3), and the artificial bulk-viscous
    pressure q_i = -alpha rho_i c0 l0 div(u*)_i, which damps compression waves and particle-scale noise
-   but vanishes in shear flow and on a lattice at rest. It also takes the velocity gradient for the
-   apparent viscosity (rheology.py, on the effective pressure of pore_pressure.py) and finds each particle's nearest wall particle, used by the
-   no-slip extrapolation and the wall-face guard.
+   but vanishes in shear flow and on a lattice at rest. It also finds each particle's nearest wall
+   particle, used by the no-slip extrapolation and the wall-face guard.
 2. `wall_pressure`: wall and dummy particles take the pressure of the fluid around them, extrapolated
    hydrostatically (p_w = sum_f (p_f + rho_f g.(r_w - r_f)) w / sum_f w), so the gradient near a wall
    sees a full, consistent neighbourhood.
 3. `pressure_correction`: u' = -dt grad(p)/rho_i with eq 5 and p_hat = min over i and its neighbours
    (eq 6), divided by the particle's own density; plus the bulk-viscous force, and the pairwise
    collision (Lee et al. 2011) of particles closer than `coll_dist` that approach each other.
+   For Bingham materials it also takes the velocity gradient (eq 5 applied to u*, walls at their
+   mirrored no-slip velocity) and the kernel-averaged effective pressure, and sets the apparent
+   viscosity of the next step (rheology.py, pore_pressure.py).
    The bulk-viscous force uses d/n0 sum_j (q_i + q_j) r_ij/r^2 w, the exact negative adjoint of the
    divergence of pass 1 (wall particles carry q = 0), so it can only remove kinetic energy:
    sum_i u_i . F_i = -alpha c0 l0 sum_i rho_i (div u)_i^2 <= 0.
@@ -25,13 +27,13 @@ from .mps import gradient_term
 from .params import DIM, StepParams
 from .pore_pressure import pore_pressure
 from .rheology import BINGHAM, apparent_viscosity
+from .viscosity import face_distance
 
 
 @ti.kernel
 def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
                      pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, wall_layer: Arr,
-                     nd: Arr, p: Arr, q: Arr, wdist: Arr, wnear: Arr, mu: Arr, mat_kind: Arr,
-                     mat_mu: Arr, mat_coh: Arr, mat_tan: Arr, mat_cap: Arr, top: Arr):
+                     nd: Arr, p: Arr, q: Arr, wdist: Arr, wnear: Arr):
     re2 = P.re_n * P.re_n
     reach = ti.max(P.re_n, P.re_l)
     for i in range(nw, n):
@@ -42,7 +44,6 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: A
         c = cell_of(g, xi)
         ni = 0.0
         div = 0.0
-        grad_u = ti.math.mat2(0.0)
         dw = reach
         jw = -1
         for s in range(SPANS):
@@ -59,8 +60,6 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: A
                         ni += w
                         du = vel[j] - ui
                         div += du.dot(d) * (w / r2)
-                        if P.yield_stress:
-                            grad_u += du.outer_product(d) * (w / r2)
                     if j < nw and wall_layer[j] == 0:
                         r = ti.sqrt(r2)
                         if r < dw:
@@ -69,13 +68,6 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: A
         nd[i] = ni
         pi = tait_pressure(ni, P.n0, rho[i], P.c0, P.gamma)
         p[i] = pi
-        m = mat[i]
-        if P.yield_stress:
-            ps = pi
-            if mat_kind[m] == BINGHAM:
-                ps = pi - pore_pressure(P, top, xi)
-            mu[i] = apparent_viscosity(mat_kind[m], mat_mu[m], mat_coh[m], mat_tan[m], mat_cap[m], ps,
-                                       DIM / P.n0 * grad_u)
         q[i] = -P.bulk * rho[i] * P.c0 * P.l0 * (DIM / P.n0) * div
         wdist[i] = dw
         wnear[i] = jw
@@ -112,7 +104,9 @@ def wall_pressure(g: GridInfo, P: StepParams, nw: ti.i32, start: Arr, order: Arr
 
 @ti.kernel
 def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
-                        pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, p: Arr, q: Arr, dvel: VecArr):
+                        pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, p: Arr, q: Arr, dvel: VecArr,
+                        mu: Arr, mat_kind: Arr, mat_mu: Arr, mat_coh: Arr, mat_tan: Arr, mat_cap: Arr,
+                        top: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr):
     re2 = P.re_n * P.re_n
     cd2 = P.coll_dist * P.coll_dist
     for i in range(nw, n):
@@ -127,6 +121,10 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start
         coll = ti.math.vec2(0.0, 0.0)
         phat = p[i]
         qi = q[i]
+        grad_u = ti.math.mat2(0.0)
+        psum = p[i]
+        wsum = 1.0
+        di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
         for s in range(SPANS):
             span = neighbour_span(g, c, s, start)
             if span.y > span.x:
@@ -137,7 +135,15 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start
                     d = min_image(g, pos[j] - xi)
                     r2 = d.dot(d)
                     if r2 < re2 and r2 > 0.0:
-                        e = gradient_term(d, r2, weight(ti.sqrt(r2), P.re_n))
+                        w = weight(ti.sqrt(r2), P.re_n)
+                        e = gradient_term(d, r2, w)
+                        if P.yield_stress:
+                            psum += p[j] * w
+                            wsum += w
+                            du = vel[j] - ui
+                            if j < nw and P.no_slip:
+                                du = -(1.0 + wall_depth[j] / di) * ui   # the wall's mirrored velocity
+                            grad_u += du.outer_product(d) * (w / r2)
                         a += p[j] * e
                         b += e
                         gq += (q[j] + qi) * e
@@ -152,3 +158,11 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start
                                 coll += (1.0 + P.restitution) * share * vn * d / r
         grad = DIM / P.n0 * (a - phat * b + gq)
         dvel[i] = -P.dt * grad / rho[i] + coll
+        m = mat[i]
+        if P.yield_stress and mat_kind[m] == BINGHAM:
+            # the yield stress on the kernel-averaged effective pressure: WC-MPS pressure scatters
+            # from particle to particle, and a particle at p = 0 inside a sand body would flow as a
+            # liquid while its neighbours carry the load
+            ps = psum / wsum - pore_pressure(P, top, xi)
+            mu[i] = apparent_viscosity(BINGHAM, mat_mu[m], mat_coh[m], mat_tan[m], mat_cap[m], ps,
+                                       DIM / P.n0 * grad_u)
