@@ -140,9 +140,16 @@ def test_resume_without_a_checkpoint_is_refused(straight, tmp_path):
     assert r.returncode == 2 and "SCENE is required" in r.stderr
 
 
-EMITTING = TINY_TANK.replace("[output]", """\
+# a Bingham sand jet into the tank: the rheology's state goes through the checkpoint too
+EMITTING = TINY_TANK.replace("[[walls]]", """\
+[materials.sand]
+density = 1990.0
+rheology = "bingham"
+viscosity = 0.1
+
+[[walls]]""", 1).replace("[output]", """\
 [[emitters]]
-material = "water"
+material = "sand"
 position = [0.15, 0.15]
 width = 0.03
 direction = [0.0, -1.0]
@@ -160,7 +167,7 @@ def _simulation(load, overrides):
 
 
 def test_restore_in_process_with_emitters_and_implicit_viscosity(ti_session, load):
-    """Capture after 60 steps, restore into a fresh simulation, step both 40 more: identical arrays;
+    """A Bingham jet with the implicit viscous solve: capture after 60 steps, restore into a fresh simulation, step both 40 more: identical arrays;
     and two deterministic simulations agree (the CG sums are fixed-order)."""
     from taichi_mps import checkpoint
     a = _simulation(load, [])
