@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import UsageError
+from .errors import SceneError, UsageError
 from .physics.fields import PER_PARTICLE
 
 NAME = "checkpoint.npz"
@@ -132,7 +132,6 @@ def read(run_dir):
 
 def check_scene(ck, path, overrides):
     """Refuse (one line, exit 2) a resume whose scene file or overrides differ from the run's."""
-    from .errors import SceneError
     path = Path(path)
     try:
         digest = scene_digest(path, overrides)
