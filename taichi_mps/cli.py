@@ -305,6 +305,7 @@ def run(scene, args):
     out = Path(args.out) if args.out else Path("out") / scene.path.stem
     _writable(out)
     particles = _prepare(scene)
+    _room_for_outputs(scene, particles, out)
     init_taichi(args.arch, scene.solver["precision"])
     from . import checkpoint
     from .runner import run_scene      # after init: the kernels' struct types take its precision
@@ -418,6 +419,32 @@ def compare(args):
     for name, v in summary["rms"].items():
         print(f"  rms(sim - lab) {name:24s} {v:.4g}")
     return EXIT_OK
+
+
+def output_bytes(scene, particles):
+    """A generous estimate of what a run writes: snapshots and VTK files (about 40 bytes per particle
+    each), video frames (about 50 kB each at the default size), probes and final.npz."""
+    outputs = int(round(scene.end_time / scene.output["every"])) + 1
+    n = len(particles.position) + emitted_estimate(scene)
+    per_output = 0
+    if scene.output["snapshots"]:
+        per_output += 40 * n
+    if scene.output["vtk"]:
+        per_output += 40 * n
+    if scene.output["video"]:
+        w = scene.output["resolution"]
+        per_output += w * w // 32           # an H.264 frame of a particle scene: well under 1/20 byte/px
+    return outputs * per_output + 40 * n + 100 * outputs * max(1, len(scene.probes))
+
+
+def _room_for_outputs(scene, particles, out):
+    import shutil
+    need = output_bytes(scene, particles)
+    free = shutil.disk_usage(out).free
+    if need > free:
+        raise UsageError(f"{out}: the run would write about {need / 2**20:,.0f} MiB and only "
+                         f"{free / 2**20:,.0f} MiB are free; free space, choose another --out, or write less "
+                         "(a larger output.every, output.snapshots = false, output.vtk = false)")
 
 
 def _writable(out):

@@ -13,7 +13,7 @@ from .output import RunOutput
 from .probes import Probes
 from .simulation import Simulation
 
-EXIT_OK, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 3, 130
+EXIT_OK, EXIT_DIVERGED, EXIT_OUTPUT, EXIT_INTERRUPTED = 0, 3, 4, 130
 
 
 def run_scene(scene, particles, out_dir, arch="cpu", video=True, quiet=False, checkpoint_every=None,
@@ -112,6 +112,11 @@ def run_scene(scene, particles, out_dir, arch="cpu", video=True, quiet=False, ch
         if e is stop:                  # at a step boundary: the state can be continued exactly
             save_checkpoint()
             message += f"; continue with: taichi-mps run --resume {out_dir}"
+    except OSError as e:           # the disk filled up or the folder went away: stop, keep what is written
+        status, code = "error", EXIT_OUTPUT
+        message = (f"error: {out_dir}: cannot write the outputs ({e.strerror or e}) at t = {sim.time:.6g} s; "
+                   "the files written before stay valid: free space (or lower output.every, output.snapshots, "
+                   "output.vtk) and continue with --resume if a checkpoint was written")
     except BaseException as e:     # a defect: record it in run.json, then let it surface
         status, message = "error", f"internal error: {e.__class__.__name__}: {e}"
         raise
@@ -119,13 +124,21 @@ def run_scene(scene, particles, out_dir, arch="cpu", video=True, quiet=False, ch
         if bar is not None:
             bar.close()
         try:
-            out.final(sim.state.moving_arrays())
+            if code != EXIT_OUTPUT:
+                out.final(sim.state.moving_arrays())
             info["status"] = status
             if message:
                 info["message"] = message
             out.run_json(_info(info, sim, wall_clock, fluid_steps, earlier))
+        except OSError:
+            if code != EXIT_OUTPUT:
+                raise
         finally:
-            out.close()
+            try:
+                out.close()
+            except OSError:
+                if code != EXIT_OUTPUT:
+                    raise
     if message:
         print(("error: " if code == EXIT_DIVERGED else "") + message, file=sys.stderr)
     elif not quiet:
