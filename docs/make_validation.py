@@ -1,7 +1,11 @@
 """Regenerates docs/validation.md and its figures: runs every validation case of taichi_mps.validation
 at the bundled scenes' resolution and compares with the references.
 
-    python docs/make_validation.py            (about 15 minutes on two cores; needs matplotlib)
+    python docs/make_validation.py                  (about 15 minutes on two cores; needs matplotlib)
+    python docs/make_validation.py --only rheology  (the sand cases alone, about 15 minutes)
+
+The sand cases sit between the RHEOLOGY markers of the page, so either part is regenerated without
+the other.
 """
 import datetime
 import sys
@@ -46,8 +50,90 @@ def pressures_section(title, r, ref_text, figname):
             f"| error |\n|---|---|---|---|\n{rows}\n")
 
 
+BEGIN, END = "<!-- RHEOLOGY: docs/make_validation.py --only rheology -->", "<!-- END RHEOLOGY -->"
+
+
+def rheology_sections(out):
+    """Bingham channel at two Bingham numbers, and the granular collapse at five aspect ratios."""
+    parts = []
+    rows, fig, ax = [], *plt.subplots(figsize=(5, 3.6))
+    for cohesion, colour in ((0.2, "C0"), (0.3, "C1")):
+        r = V.bingham_channel(out / f"bingham{cohesion}", [f"materials.paste.cohesion={cohesion}"])
+        ax.plot(r["u"] * 1e3, r["s"] * 1e3, ".", ms=2, color=colour)
+        s = np.linspace(0, r["h"], 200)
+        ax.plot(V.bingham_profile(s, r["y_p"], r["u_plug"], r["rho_g"], r["mu_b"]) * 1e3, s * 1e3, "-",
+                color=colour, label=f"Bn = {r['bingham_number']:.1f}")
+        rows.append(f"| {r['bingham_number']:.2f} | {r['y_p'] * 1e3:.2f} | {r['fit_y_p'] * 1e3:.2f} | "
+                    f"{r['plug_width_error']:+.1%} | {r['u_plug'] * 1e3:.3f} | {r['fit_u_plug'] * 1e3:.3f} | "
+                    f"{r['plug_speed_error']:+.1%} |")
+    ax.set_xlabel("u [mm/s]")
+    ax.set_ylabel("distance from the centre line [mm]")
+    ax.legend()
+    img = save(fig, "bingham_channel.png")
+    parts.append(
+        "## Bingham plane Poiseuille flow\n\n`scenes/bingham_channel.toml`: a Bingham plastic (phi = 0, "
+        "c = tau_y, mu_B = 0.1 Pa s, cap 100 Pa s, implicit viscous solve) driven by a body force through a "
+        "periodic channel of half-height h = 10 mm at 20 particles across, to t = 2 s. Analytical: a rigid "
+        "plug of half-width y_p = tau_y / (rho g) moving at rho g (h - y_p)^2 / (2 mu_B), parabolic shear "
+        "layers beside it. Measured: the plug half-width and speed of the best fit of that profile to the "
+        "particles (`validation.fit_plug`). Bn = tau_y h / (mu_B u_plug).\n\n"
+        f"![Bingham channel]({img})\n\n| Bn | y_p exact [mm] | y_p measured [mm] | error | plug speed "
+        "exact [mm/s] | measured [mm/s] | error |\n|---|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n")
+
+    results = []
+    for a in (0.5, 1.0, 2.0, 4.0, 8.0):
+        results.append(V.granular_collapse(out / f"collapse{a}", a, across=V.collapse_resolution(a)))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.6))
+    aa = np.geomspace(0.4, 10, 100)
+    ax1.loglog(aa, [V.lube_runout(x) for x in aa], "k-", label="Lube et al. 2005")
+    ax1.fill_between(aa, [0.8 * V.lube_runout(x) for x in aa], [1.2 * V.lube_runout(x) for x in aa],
+                     color="0.85", label="+-20 %")
+    ax1.loglog([r["aspect"] for r in results], [r["runout"] for r in results], "o", label="taichi-mps")
+    ax1.set_xlabel("a = H / L0")
+    ax1.set_ylabel("(L - L0) / L0")
+    ax1.legend()
+    for r in results:
+        p = r["position"] / 0.1
+        ax2.scatter(p[:, 0], p[:, 1], s=0.3, label=f"a = {r['aspect']:g}")
+    ax2.set_xlabel("x / L0")
+    ax2.set_ylabel("y / L0")
+    ax2.set_aspect("equal")
+    ax2.legend(markerscale=10, fontsize=7)
+    img = save(fig, "granular_collapse.png")
+    rows = "\n".join(f"| {r['aspect']:g} | {r['across']} | {r['expected']:.2f} | {r['runout']:.2f} | {r['error']:+.0%} | "
+                     f"{r['rest_ratio']:.2%} | {r['steps']:,} | {r['wall_seconds']:.0f} s |" for r in results)
+    parts.append(
+        "## Granular column collapse\n\n`scenes/granular_collapse.toml`: a dry sand column (phi = 30 deg, "
+        "mu_B = 0.1 Pa s, cap 10^4 Pa s, implicit viscous solve) of width L0 = 0.1 m and height a L0 against "
+        "the left wall of a no-slip floor, 20 particles across its smaller side for a <= 2 and 10 for the "
+        "taller columns (which are then 40 and 80 particles tall), released at t = 0 and run "
+        "to max(0.5 s, 5 sqrt(H/g)). Reference: the runout law of 2-D collapses, (L - L0)/L0 = 1.2 a for "
+        "a < 2.3 and 1.9 a^(2/3) above (Lube et al. 2005; the same law in the quasi-2D channel of Lajeunesse "
+        "et al. 2005). L is the edge of the contiguous deposit. The deposit must come to rest: the largest "
+        "speed at the end is given against sqrt(g H).\n\n"
+        f"![Granular collapse]({img})\n\n| a | particles across | (L - L0)/L0 law | measured | error | "
+        "final speed / sqrt(gH) | steps | wall time |\n|---|---|---|---|---|---|---|---|\n" + rows + "\n")
+    return "\n".join(parts)
+
+
+def write_rheology(out):
+    """Replace the part of validation.md between the RHEOLOGY markers (appended if absent)."""
+    page = (ROOT / "docs" / "validation.md").read_text()
+    block = f"{BEGIN}\n{rheology_sections(out)}\n{END}"
+    if BEGIN in page and END in page:
+        page = page[:page.index(BEGIN)] + block + page[page.index(END) + len(END):]
+    else:
+        page = page.rstrip("\n") + "\n\n" + block + "\n"
+    (ROOT / "docs" / "validation.md").write_text(page)
+    print("wrote the rheology part of docs/validation.md")
+
+
 def main():
     out = Path(tempfile.mkdtemp(prefix="validation-"))
+    if "--only" in sys.argv and sys.argv[sys.argv.index("--only") + 1] == "rheology":
+        return write_rheology(out)
+    old = (ROOT / "docs" / "validation.md").read_text() if (ROOT / "docs" / "validation.md").exists() else ""
+    kept = old[old.index(BEGIN):old.index(END) + len(END)] if BEGIN in old and END in old else ""
     parts = [f"# Validation\n\nEach case runs a bundled scene (`scenes/`) and compares a measured quantity "
              f"with an analytical solution or an experiment. Regenerate this page with "
              f"`python docs/make_validation.py`; the same cases, coarser, run in the test suite "
@@ -150,7 +236,7 @@ def main():
                  "interface starts lowest, the light fluid rises at x = 0.75, and both roll up, as in "
                  f"the SPH and MPS results of Grenier et al. (2009) and Shakibaeinia & Jin "
                  f"(2012).\n\n![Rayleigh-Taylor]({img})\n")
-    (ROOT / "docs" / "validation.md").write_text("\n".join(parts))
+    (ROOT / "docs" / "validation.md").write_text("\n".join(parts) + ("\n" + kept + "\n" if kept else ""))
     print("wrote docs/validation.md")
 
 

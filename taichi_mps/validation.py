@@ -208,3 +208,89 @@ def layered_poiseuille(y, L, g, scene, names):
     integrand = rho * g * (c - s) * inv
     u_s = np.concatenate([[0.0], np.cumsum(0.5 * (integrand[1:] + integrand[:-1]) * np.diff(s))])
     return np.interp(y, s, u_s)
+
+
+# ---------------------------------------------------------------- rheology
+
+def bingham_profile(s, y_p, u_p, rho_g, mu_b):
+    """Bingham plane Poiseuille at distance s from the centre line: a plug of half-width y_p moving at
+    u_p, parabolic shear layers outside it."""
+    return u_p - rho_g / (2 * mu_b) * np.maximum(s - y_p, 0.0) ** 2
+
+
+def fit_plug(s, u):
+    """Plug half-width and speed fitted to a measured (s, u) profile: for each trial y_p, u_p and the
+    curvature k of u = u_p - k max(s - y_p, 0)^2 by least squares; the y_p of least residual wins."""
+    best = None
+    for y_p in np.linspace(0.0, s.max(), 400):
+        A = np.column_stack([np.ones_like(s), -np.maximum(s - y_p, 0.0) ** 2])
+        coef, *_ = np.linalg.lstsq(A, u, rcond=None)
+        res = float(np.sum((A @ coef - u) ** 2))
+        if best is None or res < best[0]:
+            best = (res, y_p, coef[0])
+    return best[1], best[2]
+
+
+def bingham_channel(out_dir, overrides=()):
+    """Bingham plane Poiseuille (phi = 0, c = tau_y): plug half-width y_p = tau_y / (rho g) and plug
+    speed rho g (h - y_p)^2 / (2 mu_B) against the fit of the measured profile (fit_plug)."""
+    scene, out = run("bingham_channel", out_dir, overrides)
+    z = np.load(out / "final.npz")
+    m = scene.materials["paste"]
+    rho, g, mu_b, tau = m["density"], scene.gravity[0], m["viscosity"], m["cohesion"]
+    f = scene.fluids[0]
+    h = 0.5 * (f["max"][1] - f["min"][1])
+    centre = 0.5 * (f["max"][1] + f["min"][1])
+    y_p = tau / (rho * g)
+    u_plug = rho * g * (h - y_p) ** 2 / (2 * mu_b)
+    y, u = z["position"][:, 1], z["velocity"][:, 0]
+    s = np.abs(y - centre)
+    fit_yp, fit_up = fit_plug(s, u)
+    inside = s < 0.7 * y_p
+    return {"h": h, "y_p": y_p, "u_plug": u_plug, "bingham_number": tau * h / (mu_b * u_plug),
+            "fit_y_p": fit_yp, "fit_u_plug": fit_up, "plug_width_error": fit_yp / y_p - 1.0,
+            "plug_speed_error": fit_up / u_plug - 1.0,
+            "plug_rigidity": float(u[inside].std() / u_plug) if inside.any() else math.nan,
+            "s": s, "u": u, "rho_g": rho * g, "mu_b": mu_b}
+
+
+def lube_runout(a):
+    """Runout (L - L0)/L0 of a 2-D granular column collapse of aspect ratio a = H/L0: 1.2 a below
+    a = 2.3, 1.9 a^(2/3) above (Lube et al. 2005; Lajeunesse et al. 2005 in a quasi-2D channel)."""
+    return 1.2 * a if a < 2.3 else 1.9 * a ** (2.0 / 3.0)
+
+
+def granular_collapse(out_dir, aspect, overrides=(), width=0.1, across=10):
+    """Collapse of a dry sand column of width L0 = ``width`` and height a L0 against the left wall of
+    scenes/granular_collapse.toml, with ``across`` particles over the smaller of the two: measured
+    runout (L - L0)/L0 (the edge of the contiguous deposit) against lube_runout, and the largest
+    speed at the end against sqrt(g H)."""
+    height = aspect * width
+    g = 9.81
+    end = max(0.5, 5.0 * math.sqrt(height / g))     # the collapse ends by about 3 sqrt(H/g)
+    ov = [f"scene.spacing={min(width, height) / across:.6g}", f"fluids.0.max=[{width}, {height}]", f"walls.0.max=[{max(1.2, width * (2.5 + lube_runout(aspect)))}, "
+          f"{1.1 * height}]", f"scene.end_time={end:.4g}", f"output.every={end / 50:.4g}"] + list(overrides)
+    scene, out = run("granular_collapse", out_dir, ov)
+    z = np.load(out / "final.npz")
+    pos, vel = z["position"], z["velocity"]
+    front = body_front(pos, scene.spacing)
+    runout = (front - width) / width
+    expected = lube_runout(aspect)
+    speed = float(np.linalg.norm(vel, axis=1).max())
+    info = json_load(out / "run.json")
+    return {"aspect": aspect, "across": across, "runout": runout, "expected": expected, "error": runout / expected - 1.0,
+            "max_speed": speed, "rest_ratio": speed / math.sqrt(g * height),
+            "deposit_height": float(pos[:, 1].max() + 0.5 * scene.spacing) / width,
+            "steps": info["steps"], "wall_seconds": info["wall_seconds"], "position": pos}
+
+
+def collapse_resolution(aspect):
+    """Particles across the smaller side in the documented collapse cases: 20 for a <= 2 (at 10 the
+    runout of a = 1 is 30 % long, at 20 it is 8 %), 10 for the taller columns (40 and 80 tall)."""
+    return 20 if aspect <= 2 else 10
+
+
+def json_load(path):
+    import json
+    with open(path) as f:
+        return json.load(f)

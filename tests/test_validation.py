@@ -103,3 +103,23 @@ def test_rayleigh_taylor_runs_to_t5(ti_session, tmp_path):
     z = np.load(out / "final.npz")
     assert np.isfinite(z["position"]).all()
     assert math.isclose(V.read_probes(out)["time"][-1], 5.0)
+
+
+@pytest.mark.slow
+def test_hydrostatic_long_run_has_no_drift_or_energy_growth(ti_session, tmp_path):
+    """A tank at rest over 10^5 steps (issue 8): the pressures stay rho g h, the largest speed stays
+    below 2 % of sqrt(g H), the free surface does not drift by more than half a spacing, and the
+    kinetic energy of the second half of the run never exceeds that of the first."""
+    steps = 100_000
+    l0, c0 = 0.02, 24.26                                    # the scene's default c0 at this depth
+    end = steps * 0.2 * l0 / c0
+    r = V.hydrostatic(tmp_path, [f"scene.spacing={l0}", f"scene.end_time={end:.4f}",
+                                 f"output.every={end / 40:.4f}", "output.snapshots=true"])
+    _hydrostatic_checks(r)
+    assert V.json_load(tmp_path / "run.json")["steps"] >= 0.99 * steps
+    snaps = list(V.snapshots(tmp_path))
+    surface = np.array([s["position"][:, 1].max() for s in snaps])
+    energy = np.array([0.5 * np.sum(np.sum(s["velocity"] ** 2, axis=1)) for s in snaps])
+    assert abs(surface[-1] - surface[0]) < 0.5 * l0
+    half = len(energy) // 2
+    assert energy[half:].max() <= energy[1:half].max(), "kinetic energy grew over the run"

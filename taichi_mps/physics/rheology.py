@@ -3,10 +3,12 @@
 Bingham (Shakibaeinia & Jin 2012, eqs 9-12): tau = tau_y + mu_B gamma_dot once yielded, so the
 apparent viscosity is mu = mu_B + tau_y / gamma_dot, regularised by a cap: mu <= max_viscosity.
 Yield stress (Mohr-Coulomb): tau_y = c + p_s tan(phi), with p_s the particle's (non-negative)
-effective pressure: the total pressure less the pore-water pressure of pore_pressure.py.
-gamma_dot = sqrt(2 D:D) from the strain-rate tensor D = (grad u + grad u^T)/2, grad u taken with the
-MPS gradient (eq 5, consistent form) in the number-density pass.
-The viscous term is explicit, so the time step obeys the viscous limit with max_viscosity.
+effective pressure: the kernel-averaged total pressure less the pore-water pressure of
+pore_pressure.py. gamma_dot = sqrt(2 D':D') from the deviatoric strain rate D' = D - tr(D) I / 2,
+D = (grad u + grad u^T)/2 (the acoustic compression of weakly compressible particles is not shear);
+grad u is the MPS gradient (eq 5) taken in the pressure-gradient pass (pressure.py). A large cap
+makes the viscous term stiff; implicit_viscosity.py then integrates it. docs/rheology.md has the
+exact criterion and how to choose the parameters.
 """
 import math
 
@@ -22,6 +24,7 @@ def apparent_viscosity(kind, mu_b, cohesion, tan_phi, mu_max, p, grad_u):
     mu = mu_b
     if kind == BINGHAM:
         d = 0.5 * (grad_u + grad_u.transpose())
+        d -= 0.5 * d.trace() * ti.Matrix.identity(float, 2)     # deviatoric: shear, not compression
         rate = ti.sqrt(2.0 * (d * d).sum())
         tau_y = cohesion + ti.max(p, 0.0) * tan_phi
         mu = mu_max

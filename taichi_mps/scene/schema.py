@@ -148,8 +148,9 @@ MATERIAL = Table("materials", "A material, named by the table: [materials.water]
                     min=0.0, max=1e7),
     "friction_angle": Key("float", "Bingham: internal friction angle phi; yield stress grows with "
                           "pressure.", "deg", default=30.0, min=0.0, max=60.0),
-    "max_viscosity": Key("float", "Bingham: cap of the regularised apparent viscosity.", "Pa s",
-                         default=200.0, min=0.0, min_exclusive=True, max=1e7),
+    "max_viscosity": Key("float", "Bingham: cap of the regularised apparent viscosity; unyielded sand "
+                         "creeps at about tau_y H / max_viscosity.", "Pa s",
+                         default=10000.0, min=0.0, min_exclusive=True, max=1e7),
     "pore_fluid": Key("str", "Bingham: the material filling the pores of submerged sand; the yield stress "
                       "takes the total pressure less its hydrostatic pressure. \"auto\": the densest "
                       "Newtonian material lighter than this one; \"none\": dry sand (total pressure).",
