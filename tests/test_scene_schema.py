@@ -153,3 +153,13 @@ def test_bundled_scene_validates_and_builds(path):
     parts = build_particles(load_scene(path))
     assert len(parts.position) > 0
     assert path.read_text(encoding="utf-8").startswith("#"), "a first-line comment for `taichi-mps scenes`"
+
+
+@pytest.mark.parametrize("path", BUNDLED, ids=[p.stem for p in BUNDLED])
+def test_bundled_scene_passes_check(path, capsys):
+    """`taichi-mps check SCENE` exits 0 for every file in scenes/: besides building, that derives the
+    sound speed and the time step and applies the emitters' capacity limit (solver.max_particles)."""
+    from taichi_mps.cli import main
+    assert main(["check", str(path)]) == 0, capsys.readouterr().err
+    out = capsys.readouterr().out
+    assert out.startswith("scene ") and " steps to t = " in out
