@@ -284,6 +284,42 @@ def granular_collapse(out_dir, aspect, overrides=(), width=0.1, across=10):
             "steps": info["steps"], "wall_seconds": info["wall_seconds"], "position": pos}
 
 
+def flank_angles(pos, l0, low=0.2, high=0.8):
+    """Slopes of a heap's two flanks, in degrees: the surface height of each column one spacing wide
+    (its highest particle plus half a spacing), and a straight line fitted on each side of the summit
+    to the columns between ``low`` and ``high`` of the heap's height."""
+    x, y = pos[:, 0], pos[:, 1]
+    edges = np.arange(x.min(), x.max() + l0, l0)
+    k = np.digitize(x, edges) - 1
+    cols = np.unique(k)
+    xc = edges[cols] + 0.5 * l0
+    h = np.array([y[k == c].max() for c in cols]) + 0.5 * l0
+    top = h.max()
+    summit = xc[np.argmax(h)]
+    angles = []
+    for side in (xc < summit, xc > summit):
+        m = side & (h > low * top) & (h < high * top)
+        if m.sum() < 3:
+            angles.append(math.nan)
+            continue
+        slope = np.polyfit(xc[m], h[m], 1)[0]
+        angles.append(math.degrees(math.atan(abs(slope))))
+    return angles
+
+
+def repose(out_dir, friction_angle, scene_name="sand_heap", overrides=()):
+    """Sand poured onto a floor (scenes/sand_heap.toml, or under water: sand_pile_underwater): the
+    mean flank angle of the heap at the end against the friction angle."""
+    scene, out = run(scene_name, out_dir, [f"materials.sand.friction_angle={friction_angle}", *overrides])
+    z = np.load(out / "final.npz")
+    sand = z["material"] == list(z["material_names"]).index("sand")
+    left, right = flank_angles(z["position"][sand], scene.spacing)
+    mean = float(np.nanmean([left, right]))
+    speed = float(np.linalg.norm(z["velocity"][sand], axis=1).max())
+    return {"friction_angle": friction_angle, "left": left, "right": right, "angle": mean,
+            "error_deg": mean - friction_angle, "max_speed": speed, "position": z["position"][sand]}
+
+
 def collapse_resolution(aspect):
     """Particles across the smaller side in the documented collapse cases: 20 for a <= 2 (at 10 the
     runout of a = 1 is 30 % long, at 20 it is 8 %), 10 for the taller columns (40 and 80 tall)."""

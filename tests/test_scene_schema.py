@@ -150,8 +150,9 @@ BUNDLED = sorted((REPO / "scenes").glob("*.toml"))
 def test_bundled_scene_validates_and_builds(path):
     from taichi_mps.scene.build import build_particles
     from taichi_mps.scene.load import load_scene
-    parts = build_particles(load_scene(path))
-    assert len(parts.position) > 0
+    scene = load_scene(path)
+    parts = build_particles(scene)
+    assert len(parts.position) > 0 or scene.emitters, "no particles at the start and no inflow"
     assert path.read_text(encoding="utf-8").startswith("#"), "a first-line comment for `taichi-mps scenes`"
 
 
