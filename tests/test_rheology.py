@@ -58,3 +58,52 @@ def test_granular_collapse_aspect_ratios(ti_session, tmp_path, aspect):
     r = V.granular_collapse(tmp_path, aspect, across=V.collapse_resolution(aspect))
     assert abs(r["error"]) < 0.20, f"runout {r['runout']:.2f} against {r['expected']:.2f}"
     assert r["rest_ratio"] < 0.01, f"still moving at {r['rest_ratio']:.1%} of sqrt(gH)"
+
+
+@pytest.mark.slow
+def test_sand_layer_under_water_stays_at_rest(ti_session, tmp_path):
+    """A flat sand layer (5 particles) under 0.1 m of water, 2 s (17k steps: about two minutes, hence
+    the slow set; passed 2026-12-12): no sand particle ends more than half a
+    spacing from a place a sand particle held at t = 0 (particles are renumbered as they are sorted, so
+    positions are matched to the nearest start position), and the largest sand speed stays small."""
+    from conftest import BASE
+    from taichi_mps.scene.build import build_particles
+    from taichi_mps.scene.load import load_scene
+    from taichi_mps.runner import run_scene
+    path = tmp_path / "layer.toml"
+    path.write_text(BASE.replace("end_time = 0.05", "end_time = 2.0") + """
+[materials.sand]
+density = 1990.0
+rheology = "bingham"
+viscosity = 0.1
+friction_angle = 30.0
+
+[[walls]]
+shape = "tank"
+min = [0.0, 0.0]
+max = [0.3, 0.2]
+
+[[fluids]]
+material = "sand"
+min = [0.0, 0.0]
+max = [0.3, 0.05]
+
+[[fluids]]
+material = "water"
+min = [0.0, 0.0]
+max = [0.3, 0.15]
+
+[output]
+every = 0.5
+snapshots = true
+""")
+    scene = load_scene(path)
+    assert run_scene(scene, build_particles(scene), tmp_path / "out", video=False, quiet=True) == 0
+    snaps = list(V.snapshots(tmp_path / "out"))
+    sand = lambda z: z["position"][z["material"] == list(z["material_names"]).index("sand")]
+    start, end = sand(snaps[0]), sand(snaps[-1])
+    moved = np.sqrt(((end[:, None, :] - start[None, :, :]) ** 2).sum(-1)).min(axis=1)
+    assert moved.max() < 0.5 * scene.spacing, f"a sand particle moved {moved.max() / scene.spacing:.2f} l0"
+    z = snaps[-1]
+    speed = np.linalg.norm(z["velocity"][z["material"] == list(z["material_names"]).index("sand")], axis=1)
+    assert speed.max() < 0.01 * np.sqrt(9.81 * 0.15)
