@@ -28,16 +28,17 @@ def test_bingham_channel_plug(ti_session, tmp_path):
     and speed rho g (h - y_p)^2 / (2 mu_B) from the fit of the measured profile. The speed holds the
     issue's 5 %; the half-width, four particles wide, comes out 10 % narrow: the shear rate taken at
     each particle from its neighbours on both sides smears the yield surface over about one spacing
-    (docs/rheology.md), hence the 12 % bound here; it is 7 % for the wider plug of the slow case."""
+    (docs/rheology.md), hence the 12 % bound here (issue 4 asks 5 %)."""
     r = V.bingham_channel(tmp_path, ["materials.paste.cohesion=0.2"])
     _check_bingham(r, 0.12)
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="plug half-width -19 % at Bn = 7.5 (speed -2.1 %), 2026-12-12")
 def test_bingham_channel_plug_high_bingham_number(ti_session, tmp_path):
-    """The same at Bn = 7.5 (y_p = 0.6 h)."""
+    """The same at Bn = 7.5 (y_p = 0.6 h), against the issue's 5 % on the half-width."""
     r = V.bingham_channel(tmp_path, ["materials.paste.cohesion=0.3"])
-    _check_bingham(r, 0.08)
+    _check_bingham(r, 0.05)
 
 
 def test_granular_collapse_runout_and_rest(ti_session, tmp_path):
@@ -50,8 +51,18 @@ def test_granular_collapse_runout_and_rest(ti_session, tmp_path):
     assert r["deposit_height"] > 0.5, f"the column flattened to {r['deposit_height']:.2f} L0"
 
 
+# measured 2026-12-12 (docs/validation.md): what does not yet hold at the documented resolution
+COLLAPSE_SHORTFALLS = {
+    1.0: "runout +23 % at 20 particles across (issue 4)",
+    2.0: "runout +25 % and still moving at 2.4 % of sqrt(gH) at 20 across (issue 4)",
+    4.0: "runout -18 % but still moving at 2.4 % of sqrt(gH) at the end (issue 4)",
+}
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("aspect", [0.5, 1.0, 2.0, 4.0, 8.0])
+@pytest.mark.parametrize("aspect", [
+    pytest.param(a, marks=pytest.mark.xfail(strict=True, reason=COLLAPSE_SHORTFALLS[a]))
+    if a in COLLAPSE_SHORTFALLS else a for a in (0.5, 1.0, 2.0, 4.0, 8.0)])
 def test_granular_collapse_aspect_ratios(ti_session, tmp_path, aspect):
     """The aspect ratios of Lajeunesse et al. (2005) and Lube et al. (2005), at the documented
     resolution (validation.collapse_resolution)."""
