@@ -133,7 +133,10 @@ def main():
     if "--only" in sys.argv and sys.argv[sys.argv.index("--only") + 1] == "rheology":
         return write_rheology(out)
     old = (ROOT / "docs" / "validation.md").read_text() if (ROOT / "docs" / "validation.md").exists() else ""
-    kept = old[old.index(BEGIN):old.index(END) + len(END)] if BEGIN in old and END in old else ""
+    # the sand cases (--only rheology) and the hopper section (docs/make_hopper_figure.py) are
+    # generated separately: keep them
+    starts = [old.index(m) for m in (BEGIN, "## Hopper discharge") if m in old]
+    kept = old[min(starts):].rstrip("\n") if starts else ""
     parts = [f"# Validation\n\nEach case runs a bundled scene (`scenes/`) and compares a measured quantity "
              f"with an analytical solution or an experiment. Regenerate this page with "
              f"`python docs/make_validation.py`; the same cases, coarser, run in the test suite "
