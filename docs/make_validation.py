@@ -118,8 +118,8 @@ def rheology_sections(out):
 
 def write_rheology(out):
     """Replace the part of validation.md between the RHEOLOGY markers (appended if absent)."""
-    page = (ROOT / "docs" / "validation.md").read_text()
     block = f"{BEGIN}\n{rheology_sections(out)}\n{END}"
+    page = (ROOT / "docs" / "validation.md").read_text()      # after the runs: others may have edited it
     if BEGIN in page and END in page:
         page = page[:page.index(BEGIN)] + block + page[page.index(END) + len(END):]
     else:
