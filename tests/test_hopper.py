@@ -58,7 +58,10 @@ def _assert_constant_rate(r):
         f"sand rate ~ h^{r['level_exponent']:.3f}, expected h^0 within {SAND_EXPONENT}")
 
 
+@pytest.mark.slow
 def test_sand_hopper_rate_is_constant_and_nothing_leaks(ti_session, tmp_path):
+    # about seven minutes on two shared cores (2026-12-12 CI run), hence the slow set; the default
+    # suite keeps the leak test on the small hopper below
     # the second and third quarters of the discharge: the rate rises for the first ~30 % (start-up;
     # over 15-32.5 % vs 32.5-50 % of the mass the ratio is 1.11), so a shorter run cannot test it
     r = V.hopper_discharge(tmp_path, ["scene.end_time=1.0"])
@@ -71,8 +74,7 @@ def test_sand_hopper_rate_is_constant_and_nothing_leaks(ti_session, tmp_path):
     _assert_no_leak(r)
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("spacing", [0.0075, 0.006])
+@pytest.mark.parametrize("spacing", [0.0075, pytest.param(0.006, marks=pytest.mark.slow)])
 def test_hopper_never_crosses_a_wall_coarser(ti_session, tmp_path, spacing):
     # with test_sand_hopper_rate_is_constant_and_nothing_leaks (l0 = 5 mm): three resolutions
     r = V.hopper_discharge(tmp_path, [f"scene.spacing={spacing}", "scene.end_time=0.45"], height=0.075)
@@ -93,7 +95,7 @@ def beverloo_runs(tmp_path_factory, ti_session):
 @pytest.mark.xfail(reason="measured W ~ D^2.00 at 6, 8, 10 particles across (21.15, 38.57, 58.68 kg/s/m); "
                           "it fits Beverloo's (D - k l0)^1.5 with k = 1.9 spacings: an empty annulus of "
                           "about one particle at each edge of the outlet, so D^1.5 within 0.15 needs "
-                          "about 20 particles across", strict=False)
+                          "about 20 particles across", strict=True)
 def test_beverloo_exponent(beverloo_runs):
     runs = list(beverloo_runs.values())
     for r in runs:
@@ -108,7 +110,7 @@ def test_beverloo_exponent(beverloo_runs):
 @pytest.mark.slow
 @pytest.mark.xfail(reason="measured W ~ h^0.30 (10-80 % discharged; 3rd/2nd quarter 0.934 against "
                           "sqrt(h3/h2) = 0.856): the discharge coefficient rises from 0.55 to 0.8 as "
-                          "the level falls, cause not yet found", strict=False)
+                          "the level falls, cause not yet found", strict=True)
 def test_liquid_rate_falls_like_sqrt_h(ti_session, tmp_path, beverloo_runs):
     r = V.hopper_discharge(tmp_path, [], liquid=True)
     _assert_no_leak(r)
