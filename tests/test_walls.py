@@ -29,3 +29,39 @@ def test_dam_break_never_crosses_a_wall(ti_session, tmp_path, spacing):
 def test_sand_discharge_never_crosses_a_wall(ti_session, tmp_path, spacing):
     scene, out = V.run("sand_discharge", tmp_path, [f"scene.spacing={spacing}", "output.snapshots=true"])
     assert _crossed(scene, out) == 0
+
+
+NOZZLE = """
+[[walls]]
+shape = "tank"
+min = [0.0, 0.0]
+max = [0.3, 0.3]
+
+[[walls]]
+shape = "polyline"
+two_sided = true
+points = [[0.125, 0.155], [0.125, 0.285]]
+
+[[fluids]]
+material = "water"
+min = [0.0, 0.0]
+max = [0.3, 0.25]
+"""
+
+
+def test_water_around_the_end_of_a_submerged_thin_wall_stays_at_rest(ti_session, tmp_path):
+    """A thin two-sided wall ending under water (a nozzle's tip): the water below the tip must not be
+    pushed sideways by the face of the end particle, whose patch of face does not reach it (before
+    this was handled, the tip's water reached 5 m/s in three steps and the run diverged)."""
+    from conftest import BASE
+    from taichi_mps.scene.build import build_particles
+    from taichi_mps.scene.load import load_scene
+    from taichi_mps.simulation import Simulation
+    path = tmp_path / "tip.toml"
+    path.write_text(BASE + NOZZLE)     # the wall on the lattice: water one spacing from its faces
+    scene = load_scene(path)
+    sim = Simulation(scene, build_particles(scene))
+    for _ in range(400):
+        sim.step()                       # before the fix: diverged within five steps
+    # a start-up transient of up to 0.34 m/s remains just below the tip and decays (0.09 m/s by step 400)
+    assert sim.umax < 0.1 * (9.81 * 0.25) ** 0.5, f"largest speed {sim.umax:.3f} m/s near a still tank's wall tip"

@@ -14,6 +14,7 @@ import taichi as ti
 
 from .grid import Arr, GridInfo, VecArr, min_image
 from .params import StepParams
+from .viscosity import wall_face
 
 STAT_SPEED, STAT_ACCEL, STAT_BAD, STAT_REMOVED, STAT_CLAMPED = 0, 1, 2, 3, 4
 REDUCE_BLOCKS = 256     # parallel blocks of the corrector, each reducing its own maxima
@@ -53,8 +54,8 @@ def correct(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, pos: VecArr, vel:
             jw = wnear[i]
             if jw >= 0:
                 nrm = wall_normal[jw]
-                dist = min_image(g, x - pos[jw]).dot(nrm) - wall_depth[jw]
-                if dist < P.clearance:
+                dist, opposite = wall_face(g, P, x, jw, pos, wall_normal, wall_depth)
+                if opposite and dist < P.clearance:
                     x += (P.clearance - dist) * nrm
                     vn = u.dot(nrm)
                     if vn < 0.0:

@@ -20,6 +20,7 @@ from .kernel import weight
 from .params import DIM, StepParams
 
 MIN_FACE_DISTANCE = 0.25   # of l0: the no-slip extrapolation never divides by less
+FACE_PATCH = 0.55          # of l0: half the face a wall particle stands for (its neighbours are l0 apart)
 
 
 @ti.func
@@ -32,14 +33,30 @@ def harmonic_mean(mui, muj):
 
 
 @ti.func
+def wall_face(g: GridInfo, P: StepParams, x, jw, pos: ti.template(), wall_normal: ti.template(),
+              wall_depth: ti.template()):
+    """(signed distance of x in front of the face of wall particle jw, whether x lies opposite that
+    particle's patch of face). Beyond the end of a wall (a hopper's lip, a nozzle's tip) the nearest
+    wall particle's face does not extend to x: its normal there would push a particle sideways by up
+    to a spacing, so such particles are not held to it."""
+    d = min_image(g, x - pos[jw])
+    nrm = wall_normal[jw]
+    dn = d.dot(nrm)
+    return dn - wall_depth[jw], (d - dn * nrm).norm() <= FACE_PATCH * P.l0
+
+
+@ti.func
 def face_distance(g: GridInfo, P: StepParams, i, pos: ti.template(), wnear: ti.template(),
                   wall_normal: ti.template(), wall_depth: ti.template()):
     """Distance d_i of particle i in front of its nearest wall face (from the nearest wall-layer
-    particle), never below MIN_FACE_DISTANCE l0; the support radius where no wall is near."""
+    particle), never below MIN_FACE_DISTANCE l0; the support radius where no wall is near or the
+    particle is beyond the end of the wall."""
     di = P.re_l
     jw = wnear[i]
     if jw >= 0:
-        di = min_image(g, pos[i] - pos[jw]).dot(wall_normal[jw]) - wall_depth[jw]
+        dist, opposite = wall_face(g, P, pos[i], jw, pos, wall_normal, wall_depth)
+        if opposite:
+            di = dist
     return ti.max(di, MIN_FACE_DISTANCE * P.l0)
 
 
