@@ -135,8 +135,8 @@ SOLVER = Table("solver", "Numerical method settings; every key has a validated d
     "divergence_speed": Key("float", "Stop as diverged when a speed exceeds this multiple of c0.",
                             default=2.0, min=0.5, max=100.0),
     "deterministic": Key("bool", "Reproducible runs: neighbour sums in a fixed order, so two runs on one "
-                         "machine and backend give identical final.npz bytes (costs some speed, see "
-                         "docs/performance.md).", default=False),
+                         "machine and backend give identical final.npz bytes (costs under 1 % of a step, "
+                         "see docs/performance.md); false lets thread timing order them.", default=True),
 })
 
 MATERIAL = Table("materials", "A material, named by the table: [materials.water], [materials.sand].", {
