@@ -232,6 +232,9 @@ class Simulation:
         if np.isfinite([x, y]).all() and self.wall_distance_of([x, y]) < 0.5 * self.l0:
             causes.append("the particle was pressed against a wall: refine scene.spacing near it, or "
                           "lower solver.courant")
+        if a["material"][k] >= 0 and self.rheology[0][a["material"][k]] == BINGHAM and self.implicit is None:
+            causes.append(f"the stiff viscosity of unyielded {name} (cap {self.mu_max:g} Pa s) in an explicit "
+                          "viscous step: set solver.viscous_solver = \"implicit\" (or lower max_viscosity)")
         causes.append(f"a time step too large for the forces: lower solver.courant (now "
                       f"{self.cfg['courant']:g}) or solver.acceleration_number")
         return (f"diverged at t = {self.time:.6g} s (step {self.steps}): {what} for a {name} particle at "
