@@ -6,10 +6,10 @@ carried to the next row, and a row is placed as far downstream as the inflow has
 due). The first row enters once the inflow has advanced half a spacing, so each row stands for the
 spacing of inflow around it and the count after an advance D is round(D / l0) rows. The speed may
 follow a time table (physics/inflow.py): the advance is its integral, a row takes the speed of its
-time, and no row enters while the speed is zero. The inlet drives its material like a piston: while
-the inflow runs, the emitter's particles within one spacing downstream of the inlet (or up to half a
-spacing behind it) move at the inflow velocity, so a jet compressed by a rising speed expands forward,
-not back into the inlet. A row is held back while particles from upstream still sit within half a
+time, and no row enters while the speed is zero. The inlet is a piston: while the inflow
+runs, every particle within one spacing downstream of the inlet (or up to half a spacing behind it)
+moves at the inflow velocity, so a jet compressed by a rising speed expands forward, not back into the
+inlet, and water filling a submerged nozzle is pushed out ahead of the sand. A row is held back while particles from upstream still sit within half a
 spacing of it, so emitted particles never overlap. Capacity is preallocated from the scene (the volume
 emitted over the run), so emission never allocates.
 """
@@ -36,12 +36,13 @@ def _crowded(pos: VecArr, mat: Arr, nw: ti.i32, n: ti.i32, origin: ti.math.vec2,
 
 
 @ti.kernel
-def _drive(pos: VecArr, vel: VecArr, mat: Arr, nw: ti.i32, n: ti.i32, material: ti.i32,
-           origin: ti.math.vec2, tangent: ti.math.vec2, normal: ti.math.vec2, half_width: float,
+def _drive(pos: VecArr, vel: VecArr, mat: Arr, nw: ti.i32, n: ti.i32, origin: ti.math.vec2, tangent: ti.math.vec2, normal: ti.math.vec2, half_width: float,
            behind: float, ahead: float, velocity: ti.math.vec2):
-    """Set the inflow velocity on the emitter's particles in the strip in front of the inlet."""
+    """Set the inflow velocity on every particle in the strip in front of the inlet: the inflow is a
+    piston, and pushes out what stands in front of it (the water filling a submerged nozzle) as well
+    as its own material."""
     for i in range(nw, n):
-        if mat[i] == material:
+        if mat[i] >= 0:
             d = pos[i] - origin
             if ti.abs(d.dot(tangent)) < half_width and -behind < d.dot(normal) < ahead:
                 vel[i] = velocity
@@ -102,7 +103,7 @@ class Emitters:
             speed = inflow.speed_at(e["speed"], end)
             u = speed * e["direction"]
             if speed > 0:
-                _drive(state.pos, state.vel, state.mat, state.n_wall, state.n, e["material"],
+                _drive(state.pos, state.vel, state.mat, state.n_wall, state.n,
                        ti.math.vec2(*e["position"]), ti.math.vec2(*e["tangent"]),
                        ti.math.vec2(*e["direction"]), 0.5 * e["width"], 0.5 * self.l0, self.l0,
                        ti.math.vec2(*u))
