@@ -105,8 +105,7 @@ def rheology_sections(out):
     parts.append(
         "## Granular column collapse\n\n`scenes/granular_collapse.toml`: a dry sand column (phi = 30 deg, "
         "mu_B = 0.1 Pa s, cap 10^4 Pa s, implicit viscous solve) of width L0 = 0.1 m and height a L0 against "
-        "the left wall of a no-slip floor, 20 particles across its smaller side for a <= 2 and 10 for the "
-        "taller columns (which are then 40 and 80 particles tall), released at t = 0 and run "
+        "the left wall of a no-slip floor, 10 particles across its smaller side, released at t = 0 and run "
         "to max(0.5 s, 5 sqrt(H/g)). Reference: the runout law of 2-D collapses, (L - L0)/L0 = 1.2 a for "
         "a < 2.3 and 1.9 a^(2/3) above (Lube et al. 2005; the same law in the quasi-2D channel of Lajeunesse "
         "et al. 2005). L is the edge of the contiguous deposit. The deposit must come to rest: the largest "

@@ -66,6 +66,8 @@ class Simulation:
         self.col_x0 = float(lo[0])
         self.ncol = int(math.ceil((hi[0] - lo[0]) / l0)) + 1
         self.water_top = ti.ndarray(self.state.real, self.ncol)
+        self.sand_top = ti.ndarray(self.state.real, self.ncol)     # the sand's surface, same columns
+        self.has_sand = bool((self.rheology[0] == BINGHAM).any())
         self.time = 0.0
         self.steps = 0
         self.removed = 0
@@ -141,9 +143,12 @@ class Simulation:
             mark("integration")
         self._pressure(P)
         mark("number density and pressure")
+        if self.has_sand:
+            pore_pressure.sand_surface(P, nw, n, s.pos, s.mat, s.mat_kind, self.sand_top)
         pressure.pressure_correction(g.info, P, nw, n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
                                      s.p, s.q, s.dvel, s.mu, s.mat_kind, s.mat_mu, s.mat_coh, s.mat_tan,
-                                     s.mat_cap, self.water_top, s.wnear, s.wall_normal, s.wall_depth)
+                                     s.mat_cap, self.water_top, s.wnear, s.wall_normal, s.wall_depth,
+                                     self.sand_top)
         mark("pressure gradient")
         integrate.correct(g.info, P, nw, n, s.pos, s.vel, s.acc, s.dvel, s.mat, s.wnear, s.wall_normal,
                           s.wall_depth, s.stats)

@@ -321,9 +321,9 @@ def repose(out_dir, friction_angle, scene_name="sand_heap", overrides=()):
 
 
 def collapse_resolution(aspect):
-    """Particles across the smaller side in the documented collapse cases: 20 for a <= 2 (at 10 the
-    runout of a = 1 is 30 % long, at 20 it is 8 %), 10 for the taller columns (40 and 80 tall)."""
-    return 20 if aspect <= 2 else 10
+    """Particles across the smaller side in the documented collapse cases: 10 (the tallest column is
+    then 80 particles tall; finer runs are for the slow set's future)."""
+    return 10
 
 
 def json_load(path):

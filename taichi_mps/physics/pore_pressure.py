@@ -13,6 +13,9 @@ the whole column) take the level of the nearest column that holds some, i.e. the
 horizontally under them. With no pore fluid anywhere, p_w = 0 and the sand is dry. The hydrostatic
 form neglects the seepage pressure of a flowing pore fluid; docs/rheology.md discusses when that
 matters. Gravity is taken along -y.
+
+`sand_surface` and `overburden_floor` give the yield pressure a floor near the sand's own free
+surface (see overburden_floor).
 """
 import taichi as ti
 
@@ -67,3 +70,26 @@ def sample(P: StepParams, top: Arr, pts: VecArr, out: Arr):
     """p_w at given points (tests and output; not in the step loop)."""
     for k in range(pts.shape[0]):
         out[k] = pore_pressure(P, top, pts[k])
+
+
+@ti.kernel
+def sand_surface(P: StepParams, nw: ti.i32, n: ti.i32, pos: VecArr, mat: Arr, mat_kind: Arr, top: Arr):
+    """The top of the Bingham material per column (its highest particle plus half a spacing)."""
+    for c in range(P.ncol):
+        top[c] = NO_LEVEL
+    for i in range(nw, n):
+        if mat[i] >= 0 and mat_kind[mat[i]] == 1:
+            c = ti.math.clamp(ti.cast(ti.floor((pos[i].x - P.col_x0) / P.l0), ti.i32), 0, P.ncol - 1)
+            ti.atomic_max(top[c], pos[i].y + 0.5 * P.l0)
+
+
+@ti.func
+def overburden_floor(P: StepParams, stop: ti.template(), x, rho):
+    """The least yield pressure near the sand's surface: rho' |g| min(depth below the column's sand
+    surface, re_n), rho' the density less the pore fluid's where submerged. The first particle rows
+    have the low pressure of a free surface in WC-MPS (their number density is truncated), so without
+    it they have almost no strength and slide off a heap at any slope; deeper down the particle's own
+    (averaged) pressure rules."""
+    c = ti.math.clamp(ti.cast(ti.floor((x.x - P.col_x0) / P.l0), ti.i32), 0, P.ncol - 1)
+    d = ti.math.clamp(stop[c] - x.y, 0.0, P.re_n)
+    return rho * ti.max(-P.gravity.y, 0.0) * d

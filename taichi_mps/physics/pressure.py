@@ -25,7 +25,7 @@ from .grid import SPANS, Arr, GridInfo, VecArr, cell_of, min_image, neighbour_sp
 from .kernel import weight
 from .mps import gradient_term
 from .params import DIM, StepParams
-from .pore_pressure import pore_pressure
+from .pore_pressure import overburden_floor, pore_pressure
 from .rheology import BINGHAM, apparent_viscosity
 from .viscosity import face_distance
 
@@ -106,7 +106,7 @@ def wall_pressure(g: GridInfo, P: StepParams, nw: ti.i32, start: Arr, order: Arr
 def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
                         pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, p: Arr, q: Arr, dvel: VecArr,
                         mu: Arr, mat_kind: Arr, mat_mu: Arr, mat_coh: Arr, mat_tan: Arr, mat_cap: Arr,
-                        top: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr):
+                        top: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr, stop: Arr):
     re2 = P.re_n * P.re_n
     cd2 = P.coll_dist * P.coll_dist
     for i in range(nw, n):
@@ -163,6 +163,8 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start
             # the yield stress on the kernel-averaged effective pressure: WC-MPS pressure scatters
             # from particle to particle, and a particle at p = 0 inside a sand body would flow as a
             # liquid while its neighbours carry the load
-            ps = psum / wsum - pore_pressure(P, top, xi)
+            pw = pore_pressure(P, top, xi)
+            buoyant = rho[i] - ti.select(pw > 0.0, P.pore_rho, 0.0)
+            ps = ti.max(psum / wsum - pw, overburden_floor(P, stop, xi, buoyant))
             mu[i] = apparent_viscosity(BINGHAM, mat_mu[m], mat_coh[m], mat_tan[m], mat_cap[m], ps,
                                        DIM / P.n0 * grad_u)
