@@ -118,3 +118,16 @@ snapshots = true
     z = snaps[-1]
     speed = np.linalg.norm(z["velocity"][z["material"] == list(z["material_names"]).index("sand")], axis=1)
     assert speed.max() < 0.01 * np.sqrt(9.81 * 0.15)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("phi", [
+    pytest.param(25.0, marks=pytest.mark.xfail(strict=True, reason="flanks at 15.1 / 15.0 deg for phi = 25 "
+                                               "at 1 cm, 2026-12-12 (issue 4)")),
+    30.0])
+def test_poured_heap_stands_at_the_friction_angle(ti_session, tmp_path, phi):
+    """Angle of repose (issue 4): sand poured slowly onto a floor (scenes/sand_heap.toml, 1 cm spacing,
+    a few minutes each) builds a heap whose flanks lie within 3 degrees of phi."""
+    r = V.repose(tmp_path, phi, overrides=["scene.spacing=0.01"])
+    for side in ("left", "right"):
+        assert abs(r[side] - phi) < 3.0, f"{side} flank at {r[side]:.1f} deg for phi = {phi:g}"
