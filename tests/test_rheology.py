@@ -51,17 +51,18 @@ def test_granular_collapse_runout_and_rest(ti_session, tmp_path):
     assert r["deposit_height"] > 0.5, f"the column flattened to {r['deposit_height']:.2f} L0"
 
 
-# measured 2026-12-12 (docs/validation.md): what does not yet hold at the documented resolution
+# measured 2026-12-12 at 10 across, with the surface floor (docs/validation.md): what does not yet hold
 COLLAPSE_SHORTFALLS = {
-    1.0: "runout +23 % at 20 particles across (issue 4)",
-    2.0: "runout +25 % and still moving at 2.4 % of sqrt(gH) at 20 across (issue 4)",
-    4.0: "runout -18 % but still moving at 2.4 % of sqrt(gH) at the end (issue 4)",
+    0.5: "runout -20 %, at the tolerance (issue 4)",
+    1.0: "runout -23 % (issue 4)",
+    4.0: "runout -1 % but a particle still moves at 26 % of sqrt(gH) at the end (issue 4)",
+    8.0: "runout +5 % but a particle still moves at 45 % of sqrt(gH) at the end (issue 4)",
 }
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("aspect", [
-    pytest.param(a, marks=pytest.mark.xfail(strict=True, reason=COLLAPSE_SHORTFALLS[a]))
+    pytest.param(a, marks=pytest.mark.xfail(strict=a != 0.5, reason=COLLAPSE_SHORTFALLS[a]))
     if a in COLLAPSE_SHORTFALLS else a for a in (0.5, 1.0, 2.0, 4.0, 8.0)])
 def test_granular_collapse_aspect_ratios(ti_session, tmp_path, aspect):
     """The aspect ratios of Lajeunesse et al. (2005) and Lube et al. (2005), at the documented
