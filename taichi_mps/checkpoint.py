@@ -46,7 +46,7 @@ def capture(sim):
     """(arrays, meta) of the simulation's state; host copies, at checkpoint times only."""
     s = sim.state
     arrays = {f"state_{name}": getattr(s, name).to_numpy()[:s.n] for name in PER_PARTICLE}
-    arrays["stats"] = s.stats.to_numpy()
+    arrays["stats"] = s.stats.copy()
     emitters = {"emitted": sim.emitters.emitted, "refused": sim.emitters.refused,
                 "items": [{k: v for k, v in e.items() if _scalar(v)} for e in sim.emitters.items]}
     meta = {"time": sim.time, "steps": sim.steps, "removed": sim.removed, "n": s.n, "n_wall": s.n_wall,
@@ -72,7 +72,7 @@ def restore(sim, arrays, meta):
         if name == "mat":
             full[n:] = -1
         field.from_numpy(full)
-    s.stats.from_numpy(arrays["stats"])
+    s.stats[:] = arrays["stats"]
     s.n = n
     sim.time, sim.steps, sim.removed = float(meta["time"]), int(meta["steps"]), int(meta["removed"])
     sim.limit_steps = dict(meta["limit_steps"])

@@ -6,7 +6,7 @@ import time
 import numpy as np
 
 from .errors import Diverged
-from .physics import integrate, pore_pressure, pressure, viscosity
+from .physics import integrate, pore_pressure, step
 from .physics.eos import GAMMA
 from .physics.emitters import Emitters
 from .physics.fields import ParticleState
@@ -14,7 +14,7 @@ from .physics.grid import REACH, CellGrid
 from .physics.implicit_viscosity import ImplicitViscosity
 from .physics.initial import default_sound_speed, hydrostatic_positions
 from .physics.kernel import lattice_constants, vertical_compression_gain
-from .physics.params import StepParams
+from .physics.params import STEP_LAYOUT, StepParams, pack_step
 from .physics.rheology import BINGHAM, material_tables, pore_fluid_index
 
 CELL_MARGIN = 0.5       # of l0: motion allowed within one step on a grid built at its start
@@ -88,27 +88,38 @@ class Simulation:
     # ------------------------------------------------------------ the step
 
     def params(self, dt):
-        """The kernels' StepParams with time step dt: built once (building the struct costs more
-        than a kernel launch), then only dt changes."""
+        """The StepParams struct with time step dt, for the kernels that still take it as an argument
+        (pore_pressure.py): built once, then only dt changes."""
         if getattr(self, "_params", None) is None:
-            self._params = self._build_params()
+            import taichi as ti
+            v = self._param_values()
+            self._params = StepParams(**{k: ti.math.vec2(*x) if isinstance(x, tuple) else x
+                                         for k, x in v.items()}, dt=0.0)
         self._params.dt = dt
         return self._params
 
-    def _build_params(self, dt=0.0):
-        import taichi as ti
+    @property
+    def step_array(self):
+        """The same constants packed for params.step_params (uploaded once; dt goes as a scalar)."""
+        if getattr(self, "_step_array", None) is None:
+            import taichi as ti
+            self._step_array = ti.ndarray(self.state.real, len(STEP_LAYOUT))
+            self._step_array.from_numpy(pack_step(self._param_values(), self.state.np_real))
+        return self._step_array
+
+    def _param_values(self):
         c = self.cfg
-        return StepParams(l0=self.l0, re_n=self.re_n, re_l=self.re_l, n0=self.n0, n0_lap=self.n0_lap,
-                          lam=self.lam, c0=self.c0, gamma=GAMMA, bulk=c["bulk_viscosity"],
-                          hyper=c["hyperviscosity"] * self.c0 * self.l0 ** 3,
-                          coll_dist=c["collision_distance"] * self.l0, restitution=c["restitution"],
-                          gravity=ti.math.vec2(*self.gravity), no_slip=int(c["wall_slip"] == "no-slip"),
-                          implicit=int(self.implicit is not None),
-                          yield_stress=int((self.rheology[0] == BINGHAM).any()),
-                          dt=dt, dmin=ti.math.vec2(*self.dmin), dmax=ti.math.vec2(*self.dmax),
-                          clearance=CLEARANCE * self.l0, pore_mat=self.pore_mat,
-                          pore_rho=float(self.mat_rho[self.pore_mat]) if self.pore_mat >= 0 else 0.0,
-                          col_x0=self.col_x0, ncol=self.ncol)
+        return dict(l0=self.l0, re_n=self.re_n, re_l=self.re_l, n0=self.n0, n0_lap=self.n0_lap,
+                    lam=self.lam, c0=self.c0, gamma=GAMMA, bulk=c["bulk_viscosity"],
+                    hyper=c["hyperviscosity"] * self.c0 * self.l0 ** 3,
+                    coll_dist=c["collision_distance"] * self.l0, restitution=c["restitution"],
+                    gravity=tuple(self.gravity), no_slip=int(c["wall_slip"] == "no-slip"),
+                    implicit=int(self.implicit is not None),
+                    yield_stress=int((self.rheology[0] == BINGHAM).any()),
+                    dmin=tuple(self.dmin), dmax=tuple(self.dmax),
+                    clearance=CLEARANCE * self.l0, pore_mat=self.pore_mat,
+                    pore_rho=float(self.mat_rho[self.pore_mat]) if self.pore_mat >= 0 else 0.0,
+                    col_x0=self.col_x0, ncol=self.ncol)
 
     def time_step(self):
         mu = 0.0 if self.implicit is not None else self.mu_max
@@ -124,37 +135,30 @@ class Simulation:
             dt, name = dt_cap, "output"
         self.limit_steps[name] = self.limit_steps.get(name, 0) + 1
         t0 = time.perf_counter()
-        s, g, P = self.state, self.grid, self.params(dt)
+        s, g, P, A = self.state, self.grid, self.params(dt), self.step_array
         mark = self._phase_clock()
         if self.steps % REORDER_EVERY == 0:
             self.reorder()
         nw, n = s.n_wall, s.n
         g.build(s.pos, s.mat, n)
         mark("neighbour search")
-        viscosity.viscous_acceleration(g.info, P, nw, n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
-                                       s.mu, s.wnear, s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc)
+        step.predictor(g.info, A, dt, nw, n, g.start, g.order, s.pos, s.vel, s.mat, s.rho, s.mu, s.wnear,
+                       s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc)
         s.lap, s.lap_next = s.lap_next, s.lap
-        mark("viscosity and rheology")
         if self.implicit is not None:
-            self.implicit.solve(g, P, s, dt)
             mark("viscosity and rheology")
-        else:
-            integrate.predict(nw, n, dt, s.pos, s.vel, s.acc, s.mat)
-            mark("integration")
+            self.implicit.solve(g, A, s, dt)
+        mark("viscosity and rheology")
         self._pressure(P)
         mark("number density and pressure")
         if self.has_sand:
             pore_pressure.sand_surface(P, nw, n, s.pos, s.mat, s.mat_kind, s.rho, s.p, self.water_top,
                                        self.sand_top)
-        pressure.pressure_correction(g.info, P, nw, n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
-                                     s.p, s.q, s.dvel, s.mu, s.mat_kind, s.mat_mu, s.mat_coh, s.mat_tan,
-                                     s.mat_cap, self.water_top, s.wnear, s.wall_normal, s.wall_depth,
-                                     self.sand_top)
-        mark("pressure gradient")
-        integrate.correct(g.info, P, nw, n, s.pos, s.vel, s.acc, s.dvel, s.mat, s.wnear, s.wall_normal,
-                          s.wall_depth, s.stats)
-        st = s.stats.to_numpy()
-        mark("integration")
+        step.corrector(g.info, A, dt, nw, n, g.start, g.order, s.pos, s.vel, s.acc, s.mat, s.rho, s.p, s.q,
+                       s.dvel, s.mu, s.mat_kind, s.mat_mu, s.mat_coh, s.mat_tan, s.mat_cap, self.water_top,
+                       s.wnear, s.wall_normal, s.wall_depth, self.sand_top, s.stats)
+        st = s.stats
+        mark("pressure gradient and integration")
         elapsed = time.perf_counter() - t0
         self.step_seconds += elapsed
         if self.steps == 0:
@@ -199,9 +203,9 @@ class Simulation:
         s, g = self.state, self.grid
         if self.pore_mat >= 0:
             pore_pressure.water_table(P, s.n_wall, s.n, s.pos, s.mat, self.water_top)
-        pressure.density_pressure(g.info, P, s.n_wall, s.n, g.start, g.order, s.pos, s.vel, s.mat, s.rho,
-                                  s.wall_layer, s.nd, s.p, s.q, s.wdist, s.wnear)
-        pressure.wall_pressure(g.info, P, s.n_wall, g.start, g.order, s.pos, s.mat, s.rho, s.p, s.q)
+        step.number_density_and_pressure(g.info, self.step_array, P.dt, s.n_wall, s.n, g.start, g.order,
+                                         s.pos, s.vel, s.mat, s.rho, s.wall_layer, s.nd, s.p, s.q, s.wdist,
+                                         s.wnear)
 
     def refresh(self):
         """Number density and pressure at the current positions (before the first step)."""

@@ -8,6 +8,8 @@ compiles once per process, whatever the number of scenes run in it.
 import numpy as np
 import taichi as ti
 
+from .params import real_type
+
 STATS = 8           # per-step reductions read back by the host: see integrate.STAT_*
 PER_PARTICLE = ("pos", "vel", "acc", "dvel", "lap", "lap_next", "rho", "mu", "nd", "p", "q", "wdist",
                 "mat", "wnear")
@@ -29,10 +31,6 @@ def _gather(src: ti.types.ndarray(), tmp: ti.types.ndarray(), order: ti.types.nd
         tmp[k] = src[order[k]]
     for k in range(m):
         src[nw + k] = tmp[k]
-
-
-def real_type():
-    return ti.lang.impl.get_runtime().default_fp
 
 
 class ParticleState:
@@ -59,7 +57,9 @@ class ParticleState:
         self.mat_rho, self.mat_mu = ti.ndarray(real, k), ti.ndarray(real, k)
         self.mat_coh, self.mat_tan, self.mat_cap = ti.ndarray(real, k), ti.ndarray(real, k), ti.ndarray(real, k)
         self.mat_kind = ti.ndarray(ti.i32, k)
-        self.stats = ti.ndarray(real, STATS)
+        # a host array the corrector writes into directly: no read-back launch per step (on a GPU
+        # Taichi copies these few numbers back after the launch, the one sync a step needs)
+        self.stats = np.zeros(STATS, self.np_real)
 
     @property
     def n_moving(self):

@@ -17,6 +17,8 @@ import math
 import numpy as np
 import taichi as ti
 
+from .params import real_type
+
 SCAN_BLOCK = 256
 REACH = 2                       # cells of half the support: a 5 x 5 block holds every neighbour
 SPANS = 2 * (2 * REACH + 1)     # neighbour_span ranges per particle
@@ -26,6 +28,16 @@ GridInfo = ti.types.struct(origin=ti.math.vec2, inv_h=ti.math.vec2, ncx=ti.i32, 
 
 VecArr = ti.types.ndarray(dtype=ti.math.vec2, ndim=1)
 Arr = ti.types.ndarray(ndim=1)
+Ref = ti.template()        # an array argument of a ti.func (passed by reference)
+
+
+@ti.func
+def grid_info(a: ti.template()) -> GridInfo:
+    """The GridInfo packed by `CellGrid` into its ``info`` array (a struct argument costs a launch ten
+    times more; see params.py)."""
+    return GridInfo(origin=ti.math.vec2(a[0], a[1]), inv_h=ti.math.vec2(a[2], a[3]),
+                    ncx=ti.cast(ti.round(a[4]), ti.i32), ncy=ti.cast(ti.round(a[5]), ti.i32), period=a[6],
+                    periodic=ti.cast(ti.round(a[7]), ti.i32))
 
 
 @ti.func
@@ -86,9 +98,10 @@ def min_image(g: GridInfo, d):
     return d
 
 
-@ti.kernel
-def _count(g: GridInfo, pos: VecArr, mat: Arr, first: ti.i32, n: ti.i32, cell: Arr, rank: Arr,
-           count: Arr):
+@ti.func
+def _count(g: GridInfo, pos: ti.template(), mat: ti.template(), first, n, cell: ti.template(),
+           rank: ti.template(), count: ti.template()):
+    """Each live particle's cell and its slot within the cell (atomic counter)."""
     for c in range(count.shape[0]):
         count[c] = 0
     for i in range(n):
@@ -101,8 +114,8 @@ def _count(g: GridInfo, pos: VecArr, mat: Arr, first: ti.i32, n: ti.i32, cell: A
             cell[i] = -1
 
 
-@ti.kernel
-def exclusive_scan(count: Arr, start: Arr, block: Arr, ncell: ti.i32):
+@ti.func
+def _scan(count: ti.template(), start: ti.template(), block: ti.template(), ncell):
     """start[k] = sum of count[0..k-1]; start[ncell] = total."""
     nb = (ncell + SCAN_BLOCK - 1) // SCAN_BLOCK
     for b in range(nb):
@@ -126,14 +139,20 @@ def exclusive_scan(count: Arr, start: Arr, block: Arr, ncell: ti.i32):
 
 
 @ti.kernel
-def _place(n: ti.i32, cell: Arr, rank: Arr, start: Arr, order: Arr):
+def exclusive_scan(count: Arr, start: Arr, block: Arr, ncell: ti.i32):
+    """The scan alone (tests)."""
+    _scan(count, start, block, ncell)
+
+
+@ti.func
+def _place(n, cell: ti.template(), rank: ti.template(), start: ti.template(), order: ti.template()):
     for i in range(n):
         if cell[i] >= 0:
             order[start[cell[i]] + rank[i]] = i
 
 
-@ti.kernel
-def _sort_cells(ncell: ti.i32, start: Arr, order: Arr):
+@ti.func
+def _sort_cells(ncell, start: ti.template(), order: ti.template()):
     """Insertion sort of each cell's slice of ``order`` by particle index (a cell holds a handful)."""
     for c in range(ncell):
         a = start[c]
@@ -146,6 +165,17 @@ def _sort_cells(ncell: ti.i32, start: Arr, order: Arr):
                 order[m] = order[m - 1]
                 m -= 1
             order[m] = v
+
+
+@ti.kernel
+def _build(ga: Arr, pos: VecArr, mat: Arr, first: ti.i32, n: ti.i32, ncell: ti.i32,
+           deterministic: ti.i32, cell: Arr, rank: Arr, count: Arr, start: Arr, block: Arr, order: Arr):
+    """The whole counting sort in one launch (its passes run one after another)."""
+    g = grid_info(ga)
+    _count(g, pos, mat, first, n, cell, rank, count)
+    _scan(count, start, block, ncell)
+    _place(n, cell, rank, start, order)
+    _sort_cells(ncell * deterministic, start, order)     # a top-level (parallel) loop, empty if 0
 
 
 class CellGrid:
@@ -170,9 +200,12 @@ class CellGrid:
         if ncx * ncy > 50_000_000:
             raise MemoryError(f"cell grid of {ncx} x {ncy} cells is too large")
         self.ncell = ncx * ncy
-        self.info = GridInfo(origin=ti.math.vec2(*lo), inv_h=ti.math.vec2(1.0 / hx, 1.0 / cell_size),
-                             ncx=ncx, ncy=ncy, period=float(period_range[1] - period_range[0])
-                             if periodic_x else 1.0, periodic=int(periodic_x))
+        period = float(period_range[1] - period_range[0]) if periodic_x else 1.0
+        # GridInfo, packed for grid_info()
+        self.info = ti.ndarray(real_type(), 8)
+        self.info.from_numpy(np.array([lo[0], lo[1], 1.0 / hx, 1.0 / cell_size, ncx, ncy, period,
+                                       int(periodic_x)], dtype=np.float64 if real_type() == ti.f64
+                                      else np.float32))
         self.shape = (ncx, ncy)
         self.cell = ti.ndarray(ti.i32, capacity)
         self.rank = ti.ndarray(ti.i32, capacity)
@@ -183,11 +216,8 @@ class CellGrid:
 
     def build(self, pos, mat, n, first=0):
         """Sort the live particles of [first, n) by cell: ``order[start[c]:start[c + 1]]``."""
-        _count(self.info, pos, mat, first, n, self.cell, self.rank, self.count)
-        exclusive_scan(self.count, self.start, self.block, self.ncell)
-        _place(n, self.cell, self.rank, self.start, self.order)
-        if self.deterministic:
-            _sort_cells(self.ncell, self.start, self.order)
+        _build(self.info, pos, mat, first, n, self.ncell, int(self.deterministic), self.cell, self.rank,
+               self.count, self.start, self.block, self.order)
 
     def live_count(self):
         return int(self.start[self.ncell])

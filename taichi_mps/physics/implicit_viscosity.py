@@ -15,18 +15,20 @@ The time step is then set by the acoustic and advective limits alone.
 The dot products of CG are summed in a fixed order (per-particle terms, then sums over fixed chunks of
 particles, then a serial sum of the chunks), never by float atomics whose order follows thread timing:
 the iterates, and so every run of a scene, are reproducible bit for bit (solver.deterministic).
-One CG iteration is one kernel launch (`cg_iteration`): its top-level loops run one after another, the
-scalars alpha and beta pass between them through a small array, and the host reads back only the
-residual to decide when to stop; a solve of a few thousand particles is otherwise bound by launches.
+One kernel launch (`cg_iterations`) makes CG_BLOCK iterations: its top-level loops run one after
+another, the scalars alpha and beta pass between them through a small array, each iteration runs only
+while the solve is still active (the stopping test is made on the device), and the host reads back the
+residual only between launches; a solve of a few thousand particles is otherwise bound by launches.
 """
 import taichi as ti
 
-from .grid import SPANS, Arr, GridInfo, VecArr, cell_of, min_image, neighbour_span
+from .grid import SPANS, Arr, GridInfo, VecArr, cell_of, grid_info, min_image, neighbour_span
 from .kernel import weight
-from .params import DIM, StepParams
+from .params import DIM, StepParams, step_params
 from .viscosity import face_distance, harmonic_mean
 
 SUM_CHUNK = 256       # particles per partial sum of the fixed-order reductions
+CG_BLOCK = 3          # CG iterations per launch (the host reads the residual between launches)
 Vec64 = ti.types.vector(2, ti.f64)
 Vec64Arr = ti.types.ndarray(dtype=Vec64, ndim=1)
 
@@ -67,12 +69,14 @@ def operator_row(g: GridInfo, P: StepParams, i, nw, start: ti.template(), order:
 
 
 @ti.kernel
-def start_cg(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr, pos: VecArr,
+def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, start: Arr, order: Arr, pos: VecArr,
              mat: Arr, rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr,
              vel: VecArr, acc: VecArr, x: VecArr, diag: Arr, r: VecArr, z: VecArr, p: VecArr,
              terms: Vec64Arr, partial: Vec64Arr, sums: Arr):
     """x0 = u^n; r = b - A x0 with b = rho (u + dt acc_explicit); z = r / diag; p = z;
     sums[0] = r.z and sums[1] = b.b / diag, in fixed order."""
+    g = grid_info(ga)
+    P = step_params(pa, dt)
     coef = 2.0 * DIM / (P.lam * P.n0_lap) * P.dt
     for i in range(nw, n):
         x[i] = vel[i]
@@ -97,56 +101,71 @@ def start_cg(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, orde
         tot = _serial_sum(partial, chunks)
         sums[0] = tot[0]
         sums[1] = tot[1]
+        sums[2] = 1.0       # active
+        sums[3] = 0.0       # iterations done
 
 
 @ti.kernel
-def cg_iteration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
-                 pos: VecArr, mat: Arr, rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr,
-                 wall_depth: Arr, diag: Arr, x: VecArr, r: VecArr, z: VecArr, p: VecArr, ap: VecArr,
-                 terms: Vec64Arr, partial: Vec64Arr, sums: Arr):
-    """One preconditioned CG iteration: ap = A p; alpha = r.z / p.ap; x += alpha p; r -= alpha ap;
-    z = r / diag; beta = r.z(new) / r.z; p = z + beta p. sums[0] holds r.z in and out; a direction of
-    zero curvature (converged to round-off) leaves x unchanged."""
+def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
+                  pos: VecArr, mat: Arr, rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr,
+                  wall_depth: Arr, diag: Arr, x: VecArr, r: VecArr, z: VecArr, p: VecArr, ap: VecArr,
+                  terms: Vec64Arr, partial: Vec64Arr, sums: Arr, goal: ti.f64, max_iterations: ti.i32):
+    """CG_BLOCK preconditioned CG iterations, each done only while the solve is active (sums[2]):
+    the residual r.z (sums[0]) above ``goal``, fewer than ``max_iterations`` done (sums[3]) and no
+    direction of zero curvature met. Each: ap = A p; alpha = r.z / p.ap; x += alpha p; r -= alpha ap;
+    z = r / diag; beta = r.z(new) / r.z; p = z + beta p. A direction of zero curvature (converged to
+    round-off) leaves x unchanged and stops the solve."""
+    g = grid_info(ga)
+    P = step_params(pa, dt)
     coef = 2.0 * DIM / (P.lam * P.n0_lap) * P.dt
     chunks = (n - nw + SUM_CHUNK - 1) // SUM_CHUNK
-    for i in range(nw, n):
-        t = Vec64(0.0, 0.0)
-        if mat[i] >= 0:
-            kp, dsum = operator_row(g, P, i, nw, start, order, pos, mat, mu, wnear, wall_normal,
-                                    wall_depth, p)
-            api = rho[i] * p[i] + coef * kp
-            ap[i] = api
-            t[0] = p[i].dot(api)
-        terms[i] = t
-    for ch in range(chunks):
-        partial[ch] = _chunk_sum(terms, nw, n, ch)
-    for _ in range(1):
-        pap = _serial_sum(partial, chunks)[0]
-        sums[4] = 0.0
-        if pap > 0.0:
-            sums[4] = sums[0] / pap
-    for i in range(nw, n):
-        t = Vec64(0.0, 0.0)
-        if mat[i] >= 0:
-            alpha = sums[4]
-            x[i] += alpha * p[i]
-            ri = r[i] - alpha * ap[i]
-            zi = ri / diag[i]
-            r[i] = ri
-            z[i] = zi
-            t[0] = ri.dot(zi)
-        terms[i] = t
-    for ch in range(chunks):
-        partial[ch] = _chunk_sum(terms, nw, n, ch)
-    for _ in range(1):
-        rz_new = _serial_sum(partial, chunks)[0]
-        sums[5] = 0.0
-        if sums[0] > 0.0 and sums[4] != 0.0:
-            sums[5] = rz_new / sums[0]
-        sums[0] = rz_new
-    for i in range(nw, n):
-        if mat[i] >= 0:
-            p[i] = z[i] + sums[5] * p[i]
+    for _it in ti.static(range(CG_BLOCK)):
+        for _ in range(1):
+            go = sums[2] > 0.0 and sums[0] > goal and sums[3] < max_iterations
+            sums[2] = ti.select(go, 1.0, 0.0)
+        for i in range(nw, n):
+            t = Vec64(0.0, 0.0)
+            if sums[2] > 0.0 and mat[i] >= 0:
+                kp, dsum = operator_row(g, P, i, nw, start, order, pos, mat, mu, wnear, wall_normal,
+                                        wall_depth, p)
+                api = rho[i] * p[i] + coef * kp
+                ap[i] = api
+                t[0] = p[i].dot(api)
+            terms[i] = t
+        for ch in range(chunks):
+            partial[ch] = _chunk_sum(terms, nw, n, ch)
+        for _ in range(1):
+            if sums[2] > 0.0:
+                pap = _serial_sum(partial, chunks)[0]
+                sums[4] = 0.0
+                if pap > 0.0:
+                    sums[4] = sums[0] / pap
+        for i in range(nw, n):
+            t = Vec64(0.0, 0.0)
+            if sums[2] > 0.0 and mat[i] >= 0:
+                alpha = sums[4]
+                x[i] += alpha * p[i]
+                ri = r[i] - alpha * ap[i]
+                zi = ri / diag[i]
+                r[i] = ri
+                z[i] = zi
+                t[0] = ri.dot(zi)
+            terms[i] = t
+        for ch in range(chunks):
+            partial[ch] = _chunk_sum(terms, nw, n, ch)
+        for _ in range(1):
+            if sums[2] > 0.0:
+                rz_new = _serial_sum(partial, chunks)[0]
+                sums[5] = 0.0
+                if sums[0] > 0.0 and sums[4] != 0.0:
+                    sums[5] = rz_new / sums[0]
+                sums[0] = rz_new
+                sums[3] += 1.0
+                if sums[4] == 0.0:
+                    sums[2] = 0.0
+        for i in range(nw, n):
+            if sums[2] > 0.0 and mat[i] >= 0:
+                p[i] = z[i] + sums[5] * p[i]
 
 
 @ti.func
@@ -186,7 +205,7 @@ class ImplicitViscosity:
         vec = lambda: ti.Vector.ndarray(2, real, capacity)
         self.x, self.r, self.z, self.p, self.ap = vec(), vec(), vec(), vec(), vec()
         self.diag = ti.ndarray(real, capacity)
-        self.sums = ti.ndarray(ti.f64, 6)     # r.z, b.b/diag, -, -, alpha, beta
+        self.sums = ti.ndarray(ti.f64, 6)     # r.z, b.b/diag, active, iterations done, alpha, beta
         self.terms = ti.Vector.ndarray(2, ti.f64, capacity)
         self.partial = ti.Vector.ndarray(2, ti.f64, capacity // SUM_CHUNK + 1)
         self.tolerance = tolerance
@@ -197,7 +216,7 @@ class ImplicitViscosity:
     def solve(self, g, P, s, dt):
         """Predictor with the viscous term implicit; s.acc holds gravity plus explicit terms."""
         nw, n = s.n_wall, s.n
-        args = (g.info, P, nw, n, g.start, g.order, s.pos, s.mat, s.rho, s.mu, s.wnear, s.wall_normal,
+        args = (g.info, P, dt, nw, n, g.start, g.order, s.pos, s.mat, s.rho, s.mu, s.wnear, s.wall_normal,
                 s.wall_depth)
         scratch = (self.terms, self.partial, self.sums)
         start_cg(*args, s.vel, s.acc, self.x, self.diag, self.r, self.z, self.p, *scratch)
@@ -209,10 +228,11 @@ class ImplicitViscosity:
         goal = max((self.tolerance ** 2) * rz, (eps ** 2) * bb)
         k = 0
         while rz > goal and k < self.max_iterations:
-            cg_iteration(*args, self.diag, self.x, self.r, self.z, self.p, self.ap, *scratch)
+            cg_iterations(*args, self.diag, self.x, self.r, self.z, self.p, self.ap, *scratch, goal,
+                          self.max_iterations)
             sums = self.sums.to_numpy()
-            k += 1
-            if sums[4] == 0.0:
+            k = int(round(sums[3]))
+            if sums[2] == 0.0:
                 break
             rz = float(sums[0])
         self.iterations += k

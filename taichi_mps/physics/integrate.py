@@ -12,7 +12,7 @@ import math
 
 import taichi as ti
 
-from .grid import Arr, GridInfo, VecArr, min_image
+from .grid import GridInfo, Ref
 from .params import StepParams
 from .viscosity import wall_face
 
@@ -20,8 +20,8 @@ STAT_SPEED, STAT_ACCEL, STAT_BAD, STAT_REMOVED, STAT_CLAMPED = 0, 1, 2, 3, 4
 REDUCE_BLOCKS = 256     # parallel blocks of the corrector, each reducing its own maxima
 
 
-@ti.kernel
-def predict(nw: ti.i32, n: ti.i32, dt: float, pos: VecArr, vel: VecArr, acc: VecArr, mat: Arr):
+@ti.func
+def predict(nw: ti.i32, n: ti.i32, dt: float, pos: Ref, vel: Ref, acc: Ref, mat: Ref):
     for i in range(nw, n):
         if mat[i] >= 0:
             u = vel[i] + dt * acc[i]
@@ -29,9 +29,9 @@ def predict(nw: ti.i32, n: ti.i32, dt: float, pos: VecArr, vel: VecArr, acc: Vec
             pos[i] += dt * u
 
 
-@ti.kernel
-def correct(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, pos: VecArr, vel: VecArr, acc: VecArr,
-            dvel: VecArr, mat: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr, stats: Arr):
+@ti.func
+def correct(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, pos: Ref, vel: Ref, acc: Ref, dvel: Ref,
+            mat: Ref, wnear: Ref, wall_normal: Ref, wall_depth: Ref, stats: Ref):
     stats[STAT_SPEED] = 0.0
     stats[STAT_ACCEL] = 0.0
     stats[STAT_BAD] = 0.0

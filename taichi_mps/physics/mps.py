@@ -11,7 +11,7 @@ alone, so they can be checked on lattices where the exact answer is known.
 """
 import taichi as ti
 
-from .grid import SPANS, Arr, GridInfo, VecArr, cell_of, min_image, neighbour_span
+from .grid import SPANS, Arr, VecArr, cell_of, grid_info, min_image, neighbour_span
 from .kernel import weight
 from .params import DIM
 
@@ -23,8 +23,9 @@ def gradient_term(d, r2, w):
 
 
 @ti.kernel
-def number_density(g: GridInfo, pos: VecArr, mat: Arr, n: ti.i32, start: Arr, order: Arr, re: float,
+def number_density(ga: Arr, pos: VecArr, mat: Arr, n: ti.i32, start: Arr, order: Arr, re: float,
                    out: Arr):
+    g = grid_info(ga)
     for i in range(n):
         xi = pos[i]
         c = cell_of(g, xi)
@@ -41,8 +42,9 @@ def number_density(g: GridInfo, pos: VecArr, mat: Arr, n: ti.i32, start: Arr, or
 
 
 @ti.kernel
-def gradient(g: GridInfo, pos: VecArr, mat: Arr, n: ti.i32, start: Arr, order: Arr, re: float, n0: float,
+def gradient(ga: Arr, pos: VecArr, mat: Arr, n: ti.i32, start: Arr, order: Arr, re: float, n0: float,
              phi: Arr, use_min: ti.i32, out: VecArr):
+    g = grid_info(ga)
     for i in range(n):
         xi = pos[i]
         c = cell_of(g, xi)
@@ -67,8 +69,9 @@ def gradient(g: GridInfo, pos: VecArr, mat: Arr, n: ti.i32, start: Arr, order: A
 
 
 @ti.kernel
-def laplacian(g: GridInfo, pos: VecArr, mat: Arr, n: ti.i32, start: Arr, order: Arr, re: float, n0: float,
+def laplacian(ga: Arr, pos: VecArr, mat: Arr, n: ti.i32, start: Arr, order: Arr, re: float, n0: float,
               lam: float, phi: Arr, out: Arr):
+    g = grid_info(ga)
     for i in range(n):
         xi = pos[i]
         c = cell_of(g, xi)

@@ -1,7 +1,20 @@
-"""The per-step constants every solver kernel reads, as one Taichi struct argument."""
+"""The per-step constants every solver kernel reads.
+
+They travel to a kernel as one small array (`pack_step`) and are unpacked into the `StepParams` struct
+at the top of the kernel (`step_params`), with the time step dt as a scalar argument: a struct
+argument of two dozen members costs the host about ten times more per launch than the whole
+arithmetic of a step of a small scene (measured 380 us against 27 us for an array, Taichi 1.7 on the
+CPU), and the step makes several launches.
+"""
+import numpy as np
 import taichi as ti
 
 DIM = 2
+
+
+def real_type():
+    """The float type of the running Taichi (f32 or f64, from ti.init's default_fp)."""
+    return ti.lang.impl.get_runtime().default_fp
 
 StepParams = ti.types.struct(
     l0=float,            # initial particle spacing [m]
@@ -29,3 +42,30 @@ StepParams = ti.types.struct(
     col_x0=float,        # left edge of the water-table columns (width l0) [m]
     ncol=ti.i32,         # number of water-table columns
 )
+
+# slots of each member in the packed array (vectors take two), in the order of step_params below
+STEP_LAYOUT = ("l0", "re_n", "re_l", "n0", "n0_lap", "lam", "c0", "gamma", "bulk", "hyper", "coll_dist",
+               "restitution", "gravity.x", "gravity.y", "no_slip", "implicit", "yield_stress", "dmin.x",
+               "dmin.y", "dmax.x", "dmax.y", "clearance", "pore_mat", "pore_rho", "col_x0", "ncol")
+
+
+def pack_step(values, dtype):
+    """The array `step_params` reads: ``values`` maps member names (vectors as pairs) to numbers."""
+    out = []
+    for slot in STEP_LAYOUT:
+        name, _, comp = slot.partition(".")
+        v = values[name]
+        out.append(v["xy".index(comp)] if comp else v)
+    return np.asarray(out, dtype)
+
+
+@ti.func
+def step_params(a: ti.template(), dt) -> StepParams:
+    """The StepParams packed by `pack_step` (integers travel as exact small floats)."""
+    return StepParams(l0=a[0], re_n=a[1], re_l=a[2], n0=a[3], n0_lap=a[4], lam=a[5], c0=a[6], gamma=a[7],
+                      bulk=a[8], hyper=a[9], coll_dist=a[10], restitution=a[11],
+                      gravity=ti.math.vec2(a[12], a[13]), no_slip=ti.cast(a[14], ti.i32),
+                      implicit=ti.cast(a[15], ti.i32), yield_stress=ti.cast(a[16], ti.i32), dt=dt,
+                      dmin=ti.math.vec2(a[17], a[18]), dmax=ti.math.vec2(a[19], a[20]), clearance=a[21],
+                      pore_mat=ti.cast(ti.round(a[22]), ti.i32), pore_rho=a[23], col_x0=a[24],
+                      ncol=ti.cast(ti.round(a[25]), ti.i32))

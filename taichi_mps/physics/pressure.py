@@ -21,7 +21,7 @@ Three passes per step, at the predicted positions r*:
 import taichi as ti
 
 from .eos import tait_pressure
-from .grid import SPANS, Arr, GridInfo, VecArr, cell_of, min_image, neighbour_span
+from .grid import SPANS, GridInfo, Ref, cell_of, min_image, neighbour_span
 from .kernel import weight
 from .mps import gradient_term
 from .params import DIM, StepParams
@@ -30,10 +30,10 @@ from .rheology import BINGHAM, apparent_viscosity
 from .viscosity import face_distance
 
 
-@ti.kernel
-def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
-                     pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, wall_layer: Arr,
-                     nd: Arr, p: Arr, q: Arr, wdist: Arr, wnear: Arr):
+@ti.func
+def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Ref, order: Ref, pos: Ref,
+                     vel: Ref, mat: Ref, rho: Ref, wall_layer: Ref, nd: Ref, p: Ref, q: Ref, wdist: Ref,
+                     wnear: Ref):
     re2 = P.re_n * P.re_n
     reach = ti.max(P.re_n, P.re_l)
     for i in range(nw, n):
@@ -73,9 +73,9 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: A
         wnear[i] = jw
 
 
-@ti.kernel
-def wall_pressure(g: GridInfo, P: StepParams, nw: ti.i32, start: Arr, order: Arr, pos: VecArr,
-                  mat: Arr, rho: Arr, p: Arr, q: Arr):
+@ti.func
+def wall_pressure(g: GridInfo, P: StepParams, nw: ti.i32, start: Ref, order: Ref, pos: Ref, mat: Ref,
+                  rho: Ref, p: Ref, q: Ref):
     re2 = P.re_n * P.re_n
     for iw in range(nw):
         xw = pos[iw]
@@ -102,11 +102,11 @@ def wall_pressure(g: GridInfo, P: StepParams, nw: ti.i32, start: Arr, order: Arr
         q[iw] = 0.0
 
 
-@ti.kernel
-def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
-                        pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, p: Arr, q: Arr, dvel: VecArr,
-                        mu: Arr, mat_kind: Arr, mat_mu: Arr, mat_coh: Arr, mat_tan: Arr, mat_cap: Arr,
-                        top: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr, stop: Arr):
+@ti.func
+def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Ref, order: Ref, pos: Ref,
+                        vel: Ref, mat: Ref, rho: Ref, p: Ref, q: Ref, dvel: Ref, mu: Ref, mat_kind: Ref,
+                        mat_mu: Ref, mat_coh: Ref, mat_tan: Ref, mat_cap: Ref, top: Ref, wnear: Ref,
+                        wall_normal: Ref, wall_depth: Ref, stop: Ref):
     re2 = P.re_n * P.re_n
     cd2 = P.coll_dist * P.coll_dist
     for i in range(nw, n):

@@ -15,7 +15,7 @@ for uniform, linear and quadratic velocity fields, so shear and Poiseuille flows
 """
 import taichi as ti
 
-from .grid import SPANS, Arr, GridInfo, VecArr, cell_of, min_image, neighbour_span
+from .grid import SPANS, GridInfo, Ref, cell_of, min_image, neighbour_span
 from .kernel import weight
 from .params import DIM, StepParams
 
@@ -60,11 +60,10 @@ def face_distance(g: GridInfo, P: StepParams, i, pos: ti.template(), wnear: ti.t
     return ti.max(di, MIN_FACE_DISTANCE * P.l0)
 
 
-@ti.kernel
-def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
-                         pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, mu: Arr, wnear: Arr,
-                         wall_normal: VecArr, wall_depth: Arr, lap_old: VecArr, lap_new: VecArr,
-                         acc: VecArr):
+@ti.func
+def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Ref, order: Ref, pos: Ref,
+                         vel: Ref, mat: Ref, rho: Ref, mu: Ref, wnear: Ref, wall_normal: Ref, wall_depth: Ref,
+                         lap_old: Ref, lap_new: Ref, acc: Ref):
     re2 = P.re_l * P.re_l
     coef = 2.0 * DIM / (P.lam * P.n0_lap)
     for i in range(nw, n):
