@@ -86,6 +86,7 @@ def restore(sim, arrays, meta):
     if sim.implicit is not None and meta["implicit"]:
         sim.implicit.iterations = meta["implicit"]["iterations"]
         sim.implicit.solves = meta["implicit"]["solves"]
+    sim.positions_changed()
 
 
 def write(run_dir, sim, run_meta):

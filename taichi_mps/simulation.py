@@ -11,13 +11,13 @@ from .physics.eos import GAMMA
 from .physics.emitters import Emitters
 from .physics.fields import ParticleState
 from .physics.grid import REACH, CellGrid
+from .physics.neighbours import SKIN, NeighbourLists
 from .physics.implicit_viscosity import ImplicitViscosity
 from .physics.initial import default_sound_speed, hydrostatic_positions
 from .physics.kernel import lattice_constants, vertical_compression_gain
 from .physics.params import STEP_LAYOUT, StepParams, pack_step
 from .physics.rheology import BINGHAM, material_tables, pore_fluid_index
 
-CELL_MARGIN = 0.5       # of l0: motion allowed within one step on a grid built at its start
 CLEARANCE = 0.1         # of l0: least distance a particle keeps from a wall face
 REORDER_EVERY = 16      # steps between sorting the particles by cell (memory locality; drops removed)
 
@@ -57,9 +57,11 @@ class Simulation:
                           self.mat_rho, self.rheology)
         lo = np.minimum(self.dmin, particles.wall_position.min(axis=0) if nw else self.dmin)
         hi = np.maximum(self.dmax, particles.wall_position.max(axis=0) if nw else self.dmax)
-        self.grid = CellGrid(lo, hi, (max(self.re_n, self.re_l) + CELL_MARGIN * l0) / REACH, self.capacity,
-                             particles.periodic_x, (self.dmin[0], self.dmax[0]),
-                             deterministic=cfg.get("deterministic", False))
+        list_radius = max(self.re_n, self.re_l) + SKIN * l0
+        self.grid = CellGrid(lo, hi, list_radius / REACH, self.capacity, particles.periodic_x,
+                             (self.dmin[0], self.dmax[0]), deterministic=cfg.get("deterministic", False))
+        self.lists = NeighbourLists(self.capacity, list_radius)
+        self._moved = math.inf          # largest displacement since the lists were built (inf: rebuild)
         # the water table of submerged sand (pore_pressure.py): one column per spacing
         import taichi as ti
         self.pore_mat = pore_fluid_index(names, scene.materials)
@@ -119,7 +121,7 @@ class Simulation:
                     dmin=tuple(self.dmin), dmax=tuple(self.dmax),
                     clearance=CLEARANCE * self.l0, pore_mat=self.pore_mat,
                     pore_rho=float(self.mat_rho[self.pore_mat]) if self.pore_mat >= 0 else 0.0,
-                    col_x0=self.col_x0, ncol=self.ncol)
+                    col_x0=self.col_x0, ncol=self.ncol, list_cap=self.lists.cap)
 
     def time_step(self):
         mu = 0.0 if self.implicit is not None else self.mu_max
@@ -135,26 +137,34 @@ class Simulation:
             dt, name = dt_cap, "output"
         self.limit_steps[name] = self.limit_steps.get(name, 0) + 1
         t0 = time.perf_counter()
-        s, g, P, A = self.state, self.grid, self.params(dt), self.step_array
+        s, g, P = self.state, self.grid, self.params(dt)
         mark = self._phase_clock()
         if self.steps % REORDER_EVERY == 0:
             self.reorder()
         nw, n = s.n_wall, s.n
-        g.build(s.pos, s.mat, n)
+        if self._moved > 0.5 * SKIN * self.l0:
+            self.build_lists()
         mark("neighbour search")
-        step.predictor(g.info, A, dt, nw, n, g.start, g.order, s.pos, s.vel, s.mat, s.rho, s.mu, s.wnear,
-                       s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc)
+        L, A = self.lists, self.step_array
+        step.predictor(g.info, A, dt, nw, n, L.nbr, L.cnt, s.pos, s.vel, s.mat, s.rho, s.mu, s.wnear,
+                       s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc, s.stats)
         s.lap, s.lap_next = s.lap_next, s.lap
         if self.implicit is not None:
             mark("viscosity and rheology")
-            self.implicit.solve(g, A, s, dt)
+            self.implicit.solve(g, L, A, s, dt)
         mark("viscosity and rheology")
+        # the passes at r* need lists good for the predictor's motion too
+        rebuilt = self._moved + s.stats[integrate.STAT_PREDICTED] > 0.5 * SKIN * self.l0
+        if rebuilt:
+            self.build_lists()
+            L, A = self.lists, self.step_array
+            mark("neighbour search")
         self._pressure(P)
         mark("number density and pressure")
         if self.has_sand:
             pore_pressure.sand_surface(P, nw, n, s.pos, s.mat, s.mat_kind, s.rho, s.p, self.water_top,
                                        self.sand_top)
-        step.corrector(g.info, A, dt, nw, n, g.start, g.order, s.pos, s.vel, s.acc, s.mat, s.rho, s.p, s.q,
+        step.corrector(g.info, A, dt, nw, n, L.nbr, L.cnt, s.pos, s.vel, s.acc, s.mat, s.rho, s.p, s.q,
                        s.dvel, s.mu, s.mat_kind, s.mat_mu, s.mat_coh, s.mat_tan, s.mat_cap, self.water_top,
                        s.wnear, s.wall_normal, s.wall_depth, self.sand_top, s.stats)
         st = s.stats
@@ -163,8 +173,10 @@ class Simulation:
         self.step_seconds += elapsed
         if self.steps == 0:
             self.first_step_seconds = elapsed
-        if self.emitters:
-            self.emitters.emit(s, self.time, dt)
+        self._moved = float(st[integrate.STAT_CORRECTED]) if rebuilt else \
+            self._moved + float(st[integrate.STAT_MOVED])
+        if self.emitters and self.emitters.emit(s, self.time, dt):
+            self.positions_changed()        # new particles: the lists must include them
         self.time += dt
         self.steps += 1
         self.umax, self.amax = float(st[integrate.STAT_SPEED]), float(st[integrate.STAT_ACCEL])
@@ -200,17 +212,30 @@ class Simulation:
         return mark
 
     def _pressure(self, P):
-        s, g = self.state, self.grid
+        s, g, L = self.state, self.grid, self.lists
         if self.pore_mat >= 0:
             pore_pressure.water_table(P, s.n_wall, s.n, s.pos, s.mat, self.water_top)
-        step.number_density_and_pressure(g.info, self.step_array, P.dt, s.n_wall, s.n, g.start, g.order,
+        step.number_density_and_pressure(g.info, self.step_array, P.dt, s.n_wall, s.n, L.nbr, L.cnt,
                                          s.pos, s.vel, s.mat, s.rho, s.wall_layer, s.nd, s.p, s.q, s.wdist,
                                          s.wnear)
 
     def refresh(self):
         """Number density and pressure at the current positions (before the first step)."""
-        self.grid.build(self.state.pos, self.state.mat, self.state.n)
+        self.build_lists()
         self._pressure(self.params(0.0))
+
+    def positions_changed(self):
+        """Call after setting the particle arrays from outside the step (a restored checkpoint): the
+        neighbour lists are rebuilt before the next pass."""
+        self._moved = math.inf
+
+    def build_lists(self):
+        """The cell grid and the neighbour lists at the current positions."""
+        s = self.state
+        self.grid.build(s.pos, s.mat, s.n)
+        if self.lists.build(self.grid, s.pos, s.mat, s.n_wall, s.n):
+            self._step_array = None           # the list capacity grew: re-send the constants
+        self._moved = 0.0
 
     def reorder(self):
         """Sort the moving particles by cell (and drop removed ones); kernels only, no host copy
@@ -218,6 +243,7 @@ class Simulation:
         s = self.state
         self.grid.build(s.pos, s.mat, s.n, first=s.n_wall)
         s.reorder(self.grid.order, self.grid.live_count())
+        self.positions_changed()            # the particles moved to other slots
 
     # ------------------------------------------------------------ reporting
 

@@ -1,11 +1,12 @@
 """Cell-list neighbour search by counting sort, with a blocked prefix scan that runs on every backend.
 
-Cells are half the largest kernel support plus a margin for the motion within one step, so the
-5 x 5 block around a particle's cell holds all its neighbours at the predicted positions too (81
-candidate places per particle against 117 for 3 x 3 cells of a whole support). The
-stencil is clamped at the grid edges and wrapped along x when the domain is periodic. Taichi's
+The grid serves the neighbour lists (neighbours.py): cells are half the list radius (the largest
+kernel support plus the lists' skin), so the 5 x 5 block around a particle's cell holds every particle
+within that radius (81 candidate places per particle against 117 for 3 x 3 cells of a whole radius).
+The stencil is clamped at the grid edges and wrapped along x when the domain is periodic. Taichi's
 PrefixSumExecutor is CUDA/Vulkan-only, hence the scan here: per-block sums in parallel, a short serial
-scan of the block sums, then per-block exclusive scans in parallel.
+scan of the block sums, then per-block exclusive scans in parallel, all in one launch with the count
+and the placing (`_build`).
 
 Deterministic mode (solver.deterministic): the slot of a particle within its cell comes from an atomic
 counter, so the in-cell order, and with it the order of every neighbour sum, depends on thread

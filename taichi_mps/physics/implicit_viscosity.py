@@ -22,7 +22,8 @@ residual only between launches; a solve of a few thousand particles is otherwise
 """
 import taichi as ti
 
-from .grid import SPANS, Arr, GridInfo, VecArr, cell_of, grid_info, min_image, neighbour_span
+from .grid import Arr, GridInfo, VecArr, grid_info, min_image
+from .integrate import REDUCE_BLOCKS, STAT_PREDICTED, block_range
 from .kernel import weight
 from .params import DIM, StepParams, step_params
 from .viscosity import face_distance, harmonic_mean
@@ -34,7 +35,7 @@ Vec64Arr = ti.types.ndarray(dtype=Vec64, ndim=1)
 
 
 @ti.func
-def operator_row(g: GridInfo, P: StepParams, i, nw, start: ti.template(), order: ti.template(),
+def operator_row(g: GridInfo, P: StepParams, i, nw, nbr: ti.template(), cnt: ti.template(),
                  pos: ti.template(), mat: ti.template(), mu: ti.template(), wnear: ti.template(),
                  wall_normal: ti.template(), wall_depth: ti.template(), x: ti.template()):
     """(sum_j mu_ij (x_i - x_j) w_ij + walls, and the coefficient of x_i in it) for row i of K."""
@@ -42,34 +43,28 @@ def operator_row(g: GridInfo, P: StepParams, i, nw, start: ti.template(), order:
     xi = pos[i]
     mui = mu[i]
     di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
-    c = cell_of(g, xi)
     acc = ti.math.vec2(0.0, 0.0)
     dsum = 0.0
-    for s in range(SPANS):
-        span = neighbour_span(g, c, s, start)
-        if span.y > span.x:
-            for k in range(span.x, span.y):
-                j = order[k]
-                if j == i:
-                    continue
-                d = min_image(g, pos[j] - xi)
-                r2 = d.dot(d)
-                if r2 < re2:
-                    w = weight(ti.sqrt(r2), P.re_l)
-                    if j >= nw:
-                        if mat[j] >= 0:
-                            mij = harmonic_mean(mui, mu[j])
-                            acc += mij * (x[i] - x[j]) * w
-                            dsum += mij * w
-                    elif P.no_slip:
-                        b = mui * (1.0 + wall_depth[j] / di) * w
-                        acc += b * x[i]
-                        dsum += b
+    for m in range(cnt[i]):
+        j = nbr[i * P.list_cap + m]
+        d = min_image(g, pos[j] - xi)
+        r2 = d.dot(d)
+        if r2 < re2:
+            w = weight(ti.sqrt(r2), P.re_l)
+            if j >= nw:
+                if mat[j] >= 0:
+                    mij = harmonic_mean(mui, mu[j])
+                    acc += mij * (x[i] - x[j]) * w
+                    dsum += mij * w
+            elif P.no_slip:
+                b = mui * (1.0 + wall_depth[j] / di) * w
+                acc += b * x[i]
+                dsum += b
     return acc, dsum
 
 
 @ti.kernel
-def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, start: Arr, order: Arr, pos: VecArr,
+def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, cnt: Arr, pos: VecArr,
              mat: Arr, rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr,
              vel: VecArr, acc: VecArr, x: VecArr, diag: Arr, r: VecArr, z: VecArr, p: VecArr,
              terms: Vec64Arr, partial: Vec64Arr, sums: Arr):
@@ -83,7 +78,7 @@ def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, start: Arr, ord
     for i in range(nw, n):
         t = Vec64(0.0, 0.0)
         if mat[i] >= 0:
-            kx, dsum = operator_row(g, P, i, nw, start, order, pos, mat, mu, wnear, wall_normal,
+            kx, dsum = operator_row(g, P, i, nw, nbr, cnt, pos, mat, mu, wnear, wall_normal,
                                     wall_depth, x)
             diag[i] = rho[i] + coef * dsum
             b = rho[i] * (vel[i] + P.dt * acc[i])
@@ -106,7 +101,7 @@ def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, start: Arr, ord
 
 
 @ti.kernel
-def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, start: Arr, order: Arr,
+def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, cnt: Arr,
                   pos: VecArr, mat: Arr, rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr,
                   wall_depth: Arr, diag: Arr, x: VecArr, r: VecArr, z: VecArr, p: VecArr, ap: VecArr,
                   terms: Vec64Arr, partial: Vec64Arr, sums: Arr, goal: ti.f64, max_iterations: ti.i32):
@@ -126,7 +121,7 @@ def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, start: Arr
         for i in range(nw, n):
             t = Vec64(0.0, 0.0)
             if sums[2] > 0.0 and mat[i] >= 0:
-                kp, dsum = operator_row(g, P, i, nw, start, order, pos, mat, mu, wnear, wall_normal,
+                kp, dsum = operator_row(g, P, i, nw, nbr, cnt, pos, mat, mu, wnear, wall_normal,
                                         wall_depth, p)
                 api = rho[i] * p[i] + coef * kp
                 ap[i] = api
@@ -188,14 +183,21 @@ def _serial_sum(partial: ti.template(), chunks):
 
 @ti.kernel
 def finish_predictor(nw: ti.i32, n: ti.i32, dt: float, mat: Arr, pos: VecArr, vel: VecArr, x: VecArr,
-                     acc: VecArr):
-    """u* = x, r* = r + dt u*; acc becomes (u* - u^n)/dt for the acceleration limit."""
-    for i in range(nw, n):
-        if mat[i] >= 0:
-            u = x[i]
-            acc[i] = (u - vel[i]) / dt
-            vel[i] = u
-            pos[i] += dt * u
+                     acc: VecArr, stats: Arr):
+    """u* = x, r* = r + dt u*; acc becomes (u* - u^n)/dt for the acceleration limit; the largest
+    dt |u*| into stats (as integrate.predict)."""
+    stats[STAT_PREDICTED] = 0.0
+    for b in range(REDUCE_BLOCKS):
+        lo, hi = block_range(b, nw, n)
+        big = 0.0
+        for i in range(lo, hi):
+            if mat[i] >= 0:
+                u = x[i]
+                acc[i] = (u - vel[i]) / dt
+                vel[i] = u
+                pos[i] += dt * u
+                big = ti.max(big, u.norm())
+        ti.atomic_max(stats[STAT_PREDICTED], dt * big)
 
 
 class ImplicitViscosity:
@@ -213,10 +215,10 @@ class ImplicitViscosity:
         self.iterations = 0       # total over the run
         self.solves = 0
 
-    def solve(self, g, P, s, dt):
+    def solve(self, g, nl, P, s, dt):
         """Predictor with the viscous term implicit; s.acc holds gravity plus explicit terms."""
         nw, n = s.n_wall, s.n
-        args = (g.info, P, dt, nw, n, g.start, g.order, s.pos, s.mat, s.rho, s.mu, s.wnear, s.wall_normal,
+        args = (g.info, P, dt, nw, n, nl.nbr, nl.cnt, s.pos, s.mat, s.rho, s.mu, s.wnear, s.wall_normal,
                 s.wall_depth)
         scratch = (self.terms, self.partial, self.sums)
         start_cg(*args, s.vel, s.acc, self.x, self.diag, self.r, self.z, self.p, *scratch)
@@ -237,5 +239,5 @@ class ImplicitViscosity:
             rz = float(sums[0])
         self.iterations += k
         self.solves += 1
-        finish_predictor(nw, n, dt, s.mat, s.pos, s.vel, self.x, s.acc)
+        finish_predictor(nw, n, dt, s.mat, s.pos, s.vel, self.x, s.acc, s.stats)
         return k

@@ -6,27 +6,44 @@ Per step (simulation.py keeps the order):
   corrector   u^{n+1} = u* + u',   r^{n+1} = r* + dt u'   with u' = -dt grad p / rho (eq 5-6)
 The corrector also keeps every particle at least `clearance` in front of the nearest wall face (it
 can never cross one), wraps x-periodic domains, removes particles leaving the domain, and reduces the
-largest speed and acceleration for the next time step and the divergence check.
+largest speed and acceleration for the next time step and the divergence check, and the largest
+displacements of the step, by which the simulation decides when to rebuild the neighbour lists.
 """
 import math
 
 import taichi as ti
 
-from .grid import GridInfo, Ref
+from .grid import GridInfo, Ref, min_image
 from .params import StepParams
 from .viscosity import wall_face
 
 STAT_SPEED, STAT_ACCEL, STAT_BAD, STAT_REMOVED, STAT_CLAMPED = 0, 1, 2, 3, 4
+STAT_MOVED, STAT_CORRECTED, STAT_PREDICTED = 5, 6, 7    # largest |r^{n+1} - r^n|, |r^{n+1} - r*|, |r* - r^n|
 REDUCE_BLOCKS = 256     # parallel blocks of the corrector, each reducing its own maxima
 
 
 @ti.func
-def predict(nw: ti.i32, n: ti.i32, dt: float, pos: Ref, vel: Ref, acc: Ref, mat: Ref):
-    for i in range(nw, n):
-        if mat[i] >= 0:
-            u = vel[i] + dt * acc[i]
-            vel[i] = u
-            pos[i] += dt * u
+def block_range(b, nw, n):
+    """The particles [lo, hi) of block b of REDUCE_BLOCKS."""
+    size = (n - nw + REDUCE_BLOCKS - 1) // REDUCE_BLOCKS
+    return nw + b * size, ti.min(nw + (b + 1) * size, n)
+
+
+@ti.func
+def predict(nw: ti.i32, n: ti.i32, dt: float, pos: Ref, vel: Ref, acc: Ref, mat: Ref, stats: Ref):
+    """u* = u + dt a, r* = r + dt u*; stats[STAT_PREDICTED] = the largest dt |u*| (for the
+    neighbour lists)."""
+    stats[STAT_PREDICTED] = 0.0
+    for b in range(REDUCE_BLOCKS):
+        lo, hi = block_range(b, nw, n)
+        big = 0.0
+        for i in range(lo, hi):
+            if mat[i] >= 0:
+                u = vel[i] + dt * acc[i]
+                vel[i] = u
+                pos[i] += dt * u
+                big = ti.max(big, u.norm())
+        ti.atomic_max(stats[STAT_PREDICTED], dt * big)
 
 
 @ti.func
@@ -36,21 +53,26 @@ def correct(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, pos: Ref, vel: Re
     stats[STAT_ACCEL] = 0.0
     stats[STAT_BAD] = 0.0
     stats[STAT_CLAMPED] = 0.0
+    stats[STAT_MOVED] = 0.0
+    stats[STAT_CORRECTED] = 0.0
     # blocks of particles keep their own maxima and counts, so the reductions cost one atomic per
     # block instead of one per particle
-    size = (n - nw + REDUCE_BLOCKS - 1) // REDUCE_BLOCKS
     for b in range(REDUCE_BLOCKS):
+        lo, hi = block_range(b, nw, n)
         smax = 0.0
         amax = 0.0
         bad = 0.0
         clamped = 0.0
         removed = 0.0
-        for i in range(nw + b * size, ti.min(nw + (b + 1) * size, n)):
+        moved = 0.0
+        corrected = 0.0
+        for i in range(lo, hi):
             if mat[i] < 0:
                 continue
             du = dvel[i]
             u = vel[i] + du
             x = pos[i] + P.dt * du
+            x_start = pos[i] - P.dt * vel[i]         # r^n, before the predictor's r* = r^n + dt u*
             jw = wnear[i]
             if jw >= 0:
                 nrm = wall_normal[jw]
@@ -74,8 +96,12 @@ def correct(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, pos: Ref, vel: Re
             else:
                 smax = ti.max(smax, speed)
                 amax = ti.max(amax, a)
+            moved = ti.max(moved, min_image(g, x - x_start).norm())
+            corrected = ti.max(corrected, min_image(g, x - pos[i]).norm())
             vel[i] = u
             pos[i] = x
+        ti.atomic_max(stats[STAT_MOVED], moved)
+        ti.atomic_max(stats[STAT_CORRECTED], corrected)
         ti.atomic_max(stats[STAT_SPEED], smax)
         ti.atomic_max(stats[STAT_ACCEL], amax)
         ti.atomic_add(stats[STAT_BAD], bad)

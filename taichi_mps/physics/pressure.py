@@ -21,7 +21,7 @@ Three passes per step, at the predicted positions r*:
 import taichi as ti
 
 from .eos import tait_pressure
-from .grid import SPANS, GridInfo, Ref, cell_of, min_image, neighbour_span
+from .grid import GridInfo, Ref, min_image
 from .kernel import weight
 from .mps import gradient_term
 from .params import DIM, StepParams
@@ -31,7 +31,7 @@ from .viscosity import face_distance
 
 
 @ti.func
-def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Ref, order: Ref, pos: Ref,
+def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref, cnt: Ref, pos: Ref,
                      vel: Ref, mat: Ref, rho: Ref, wall_layer: Ref, nd: Ref, p: Ref, q: Ref, wdist: Ref,
                      wnear: Ref):
     re2 = P.re_n * P.re_n
@@ -41,30 +41,26 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: R
             continue
         xi = pos[i]
         ui = vel[i]
-        c = cell_of(g, xi)
         ni = 0.0
         div = 0.0
         dw = reach
         jw = -1
-        for s in range(SPANS):
-            span = neighbour_span(g, c, s, start)
-            if span.y > span.x:
-                for k in range(span.x, span.y):
-                    j = order[k]
-                    if j == i:
-                        continue
-                    d = min_image(g, pos[j] - xi)
-                    r2 = d.dot(d)
-                    if r2 < re2 and r2 > 0.0:
-                        w = weight(ti.sqrt(r2), P.re_n)
-                        ni += w
-                        du = vel[j] - ui
-                        div += du.dot(d) * (w / r2)
-                    if j < nw and wall_layer[j] == 0:
-                        r = ti.sqrt(r2)
-                        if r < dw:
-                            dw = r
-                            jw = j
+        for m in range(cnt[i]):
+            j = nbr[i * P.list_cap + m]
+            if mat[j] < 0:
+                continue                    # removed since the list was built
+            d = min_image(g, pos[j] - xi)
+            r2 = d.dot(d)
+            if r2 < re2 and r2 > 0.0:
+                w = weight(ti.sqrt(r2), P.re_n)
+                ni += w
+                du = vel[j] - ui
+                div += du.dot(d) * (w / r2)
+            if j < nw and wall_layer[j] == 0:
+                r = ti.sqrt(r2)
+                if r < dw:
+                    dw = r
+                    jw = j
         nd[i] = ni
         pi = tait_pressure(ni, P.n0, rho[i], P.c0, P.gamma)
         p[i] = pi
@@ -74,27 +70,23 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: R
 
 
 @ti.func
-def wall_pressure(g: GridInfo, P: StepParams, nw: ti.i32, start: Ref, order: Ref, pos: Ref, mat: Ref,
+def wall_pressure(g: GridInfo, P: StepParams, nw: ti.i32, nbr: Ref, cnt: Ref, pos: Ref, mat: Ref,
                   rho: Ref, p: Ref, q: Ref):
     re2 = P.re_n * P.re_n
     for iw in range(nw):
         xw = pos[iw]
-        c = cell_of(g, xw)
         sw = 0.0
         sp = 0.0
-        for s in range(SPANS):
-            span = neighbour_span(g, c, s, start)
-            if span.y > span.x:
-                for k in range(span.x, span.y):
-                    j = order[k]
-                    if j < nw:
-                        continue
-                    d = min_image(g, xw - pos[j])
-                    r2 = d.dot(d)
-                    if r2 < re2:
-                        w = weight(ti.sqrt(r2), P.re_n)
-                        sw += w
-                        sp += (p[j] + rho[j] * P.gravity.dot(d)) * w
+        for m in range(cnt[iw]):
+            j = nbr[iw * P.list_cap + m]
+            if j < nw or mat[j] < 0:
+                continue
+            d = min_image(g, xw - pos[j])
+            r2 = d.dot(d)
+            if r2 < re2:
+                w = weight(ti.sqrt(r2), P.re_n)
+                sw += w
+                sp += (p[j] + rho[j] * P.gravity.dot(d)) * w
         pw = 0.0
         if sw > 0.0:
             pw = ti.max(sp / sw, 0.0)
@@ -103,7 +95,7 @@ def wall_pressure(g: GridInfo, P: StepParams, nw: ti.i32, start: Ref, order: Ref
 
 
 @ti.func
-def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Ref, order: Ref, pos: Ref,
+def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref, cnt: Ref, pos: Ref,
                         vel: Ref, mat: Ref, rho: Ref, p: Ref, q: Ref, dvel: Ref, mu: Ref, mat_kind: Ref,
                         mat_mu: Ref, mat_coh: Ref, mat_tan: Ref, mat_cap: Ref, top: Ref, wnear: Ref,
                         wall_normal: Ref, wall_depth: Ref, stop: Ref):
@@ -114,7 +106,6 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start
             continue
         xi = pos[i]
         ui = vel[i]
-        c = cell_of(g, xi)
         a = ti.math.vec2(0.0, 0.0)
         b = ti.math.vec2(0.0, 0.0)
         gq = ti.math.vec2(0.0, 0.0)
@@ -126,37 +117,34 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start
         wsum = 1.0
         bingham = P.yield_stress and mat_kind[mat[i]] == BINGHAM
         di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
-        for s in range(SPANS):
-            span = neighbour_span(g, c, s, start)
-            if span.y > span.x:
-                for k in range(span.x, span.y):
-                    j = order[k]
-                    if j == i:
-                        continue
-                    d = min_image(g, pos[j] - xi)
-                    r2 = d.dot(d)
-                    if r2 < re2 and r2 > 0.0:
-                        w = weight(ti.sqrt(r2), P.re_n)
-                        e = gradient_term(d, r2, w)
-                        if bingham:
-                            psum += p[j] * w
-                            wsum += w
-                            du = vel[j] - ui
-                            if j < nw and P.no_slip:
-                                du = -(1.0 + wall_depth[j] / di) * ui   # the wall's mirrored velocity
-                            grad_u += du.outer_product(d) * (w / r2)
-                        a += p[j] * e
-                        b += e
-                        gq += (q[j] + qi) * e
-                        phat = ti.min(phat, p[j])
-                        if r2 < cd2:
-                            r = ti.sqrt(r2)
-                            vn = (vel[j] - ui).dot(d) / r
-                            if vn < 0.0:
-                                share = 1.0
-                                if j >= nw:
-                                    share = rho[j] / (rho[i] + rho[j])
-                                coll += (1.0 + P.restitution) * share * vn * d / r
+        for m in range(cnt[i]):
+            j = nbr[i * P.list_cap + m]
+            if mat[j] < 0:
+                continue                    # removed since the list was built
+            d = min_image(g, pos[j] - xi)
+            r2 = d.dot(d)
+            if r2 < re2 and r2 > 0.0:
+                w = weight(ti.sqrt(r2), P.re_n)
+                e = gradient_term(d, r2, w)
+                if bingham:
+                    psum += p[j] * w
+                    wsum += w
+                    du = vel[j] - ui
+                    if j < nw and P.no_slip:
+                        du = -(1.0 + wall_depth[j] / di) * ui   # the wall's mirrored velocity
+                    grad_u += du.outer_product(d) * (w / r2)
+                a += p[j] * e
+                b += e
+                gq += (q[j] + qi) * e
+                phat = ti.min(phat, p[j])
+                if r2 < cd2:
+                    r = ti.sqrt(r2)
+                    vn = (vel[j] - ui).dot(d) / r
+                    if vn < 0.0:
+                        share = 1.0
+                        if j >= nw:
+                            share = rho[j] / (rho[i] + rho[j])
+                        coll += (1.0 + P.restitution) * share * vn * d / r
         grad = DIM / P.n0 * (a - phat * b + gq)
         dvel[i] = -P.dt * grad / rho[i] + coll
         m = mat[i]

@@ -15,7 +15,7 @@ for uniform, linear and quadratic velocity fields, so shear and Poiseuille flows
 """
 import taichi as ti
 
-from .grid import SPANS, GridInfo, Ref, cell_of, min_image, neighbour_span
+from .grid import GridInfo, Ref, min_image
 from .kernel import weight
 from .params import DIM, StepParams
 
@@ -61,7 +61,7 @@ def face_distance(g: GridInfo, P: StepParams, i, pos: ti.template(), wnear: ti.t
 
 
 @ti.func
-def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, start: Ref, order: Ref, pos: Ref,
+def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref, cnt: Ref, pos: Ref,
                          vel: Ref, mat: Ref, rho: Ref, mu: Ref, wnear: Ref, wall_normal: Ref, wall_depth: Ref,
                          lap_old: Ref, lap_new: Ref, acc: Ref):
     re2 = P.re_l * P.re_l
@@ -73,31 +73,25 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, star
         ui = vel[i]
         mui = mu[i]
         di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
-        c = cell_of(g, xi)
         lap = ti.math.vec2(0.0, 0.0)
         plain = ti.math.vec2(0.0, 0.0)
         hyper = ti.math.vec2(0.0, 0.0)
         li = lap_old[i]
-        for s in range(SPANS):
-            span = neighbour_span(g, c, s, start)
-            if span.y > span.x:
-                for k in range(span.x, span.y):
-                    j = order[k]
-                    if j == i:
-                        continue
-                    d = min_image(g, pos[j] - xi)
-                    r2 = d.dot(d)
-                    if r2 < re2:
-                        w = weight(ti.sqrt(r2), P.re_l)
-                        if j >= nw:
-                            if mat[j] >= 0:
-                                lap += harmonic_mean(mui, mu[j]) * (vel[j] - ui) * w
-                                plain += (vel[j] - ui) * w
-                                hyper += (lap_old[j] - li) * w
-                        elif P.no_slip:
-                            beta = 1.0 + wall_depth[j] / di
-                            lap -= mui * beta * ui * w
-                            plain -= beta * ui * w
+        for m in range(cnt[i]):
+            j = nbr[i * P.list_cap + m]
+            d = min_image(g, pos[j] - xi)
+            r2 = d.dot(d)
+            if r2 < re2:
+                w = weight(ti.sqrt(r2), P.re_l)
+                if j >= nw:
+                    if mat[j] >= 0:
+                        lap += harmonic_mean(mui, mu[j]) * (vel[j] - ui) * w
+                        plain += (vel[j] - ui) * w
+                        hyper += (lap_old[j] - li) * w
+                elif P.no_slip:
+                    beta = 1.0 + wall_depth[j] / di
+                    lap -= mui * beta * ui * w
+                    plain -= beta * ui * w
         lap_new[i] = coef * plain
         visc = coef * lap / rho[i]
         if P.implicit:
