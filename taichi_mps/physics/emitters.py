@@ -22,30 +22,39 @@ from . import inflow
 from .grid import Arr, VecArr
 
 
+# the strip of an inlet, packed into a small host array (vector arguments cost a launch far more):
+# origin, tangent, normal, velocity (two slots each), half width, behind, ahead
+STRIP = 11
+
+
+def _strip(origin, tangent, normal, velocity, half_width, behind, ahead, dtype):
+    return np.array([*origin, *tangent, *normal, *velocity, half_width, behind, ahead], dtype)
+
+
+@ti.func
+def _in_strip(s: ti.template(), x):
+    d = x - ti.math.vec2(s[0], s[1])
+    along = d.dot(ti.math.vec2(s[4], s[5]))
+    return ti.abs(d.dot(ti.math.vec2(s[2], s[3]))) < s[8] and -s[9] < along < s[10]
+
+
 @ti.kernel
-def _crowded(pos: VecArr, mat: Arr, nw: ti.i32, n: ti.i32, origin: ti.math.vec2, tangent: ti.math.vec2,
-             normal: ti.math.vec2, half_width: float, reach: float, out: Arr) -> ti.i32:
-    """Number of moving particles within the strip the next row will occupy."""
+def _crowded(pos: VecArr, mat: Arr, nw: ti.i32, n: ti.i32, strip: Arr, out: Arr):
+    """Number of moving particles within the strip the next row will occupy, into out[0]."""
     out[0] = 0
     for i in range(nw, n):
-        if mat[i] >= 0:
-            d = pos[i] - origin
-            if ti.abs(d.dot(tangent)) < half_width and -reach < d.dot(normal) < reach:
-                ti.atomic_add(out[0], 1)
-    return out[0]
+        if mat[i] >= 0 and _in_strip(strip, pos[i]):
+            ti.atomic_add(out[0], 1)
 
 
 @ti.kernel
-def _drive(pos: VecArr, vel: VecArr, mat: Arr, nw: ti.i32, n: ti.i32, origin: ti.math.vec2, tangent: ti.math.vec2, normal: ti.math.vec2, half_width: float,
-           behind: float, ahead: float, velocity: ti.math.vec2):
+def _drive(pos: VecArr, vel: VecArr, mat: Arr, nw: ti.i32, n: ti.i32, strip: Arr):
     """Set the inflow velocity on every particle in the strip in front of the inlet: the inflow is a
     piston, and pushes out what stands in front of it (the water filling a submerged nozzle) as well
     as its own material."""
     for i in range(nw, n):
-        if mat[i] >= 0:
-            d = pos[i] - origin
-            if ti.abs(d.dot(tangent)) < half_width and -behind < d.dot(normal) < ahead:
-                vel[i] = velocity
+        if mat[i] >= 0 and _in_strip(strip, pos[i]):
+            vel[i] = ti.math.vec2(strip[6], strip[7])
 
 
 @ti.kernel
@@ -87,7 +96,7 @@ class Emitters:
                 "viscosity": mat["viscosity"], "advance": 0.5 * self.l0})   # first row after l0 / 2
         self.emitted = 0
         self.refused = 0
-        self._out = ti.ndarray(ti.i32, 1)
+        self._out = np.zeros(1, np.int32)     # written by _crowded straight into host memory
 
     def __bool__(self):
         return bool(self.items)
@@ -104,16 +113,16 @@ class Emitters:
             u = speed * e["direction"]
             if speed > 0:
                 _drive(state.pos, state.vel, state.mat, state.n_wall, state.n,
-                       ti.math.vec2(*e["position"]), ti.math.vec2(*e["tangent"]),
-                       ti.math.vec2(*e["direction"]), 0.5 * e["width"], 0.5 * self.l0, self.l0,
-                       ti.math.vec2(*u))
+                       _strip(e["position"], e["tangent"], e["direction"], u, 0.5 * e["width"],
+                              0.5 * self.l0, self.l0, state.np_real))
             while speed > 0 and e["advance"] >= self.l0:
                 downstream = e["advance"] - self.l0
                 origin = e["position"] + downstream * e["direction"]
                 corner = origin - 0.5 * e["width"] * e["tangent"]
-                if _crowded(state.pos, state.mat, state.n_wall, state.n, ti.math.vec2(*origin),
-                            ti.math.vec2(*e["tangent"]), ti.math.vec2(*e["direction"]),
-                            0.5 * e["width"], 0.5 * self.l0, self._out) > 0:
+                _crowded(state.pos, state.mat, state.n_wall, state.n,
+                         _strip(origin, e["tangent"], e["direction"], u, 0.5 * e["width"], 0.5 * self.l0,
+                                0.5 * self.l0, state.np_real), self._out)
+                if self._out[0] > 0:
                     e["advance"] = min(e["advance"], self.l0)     # wait for the inlet to clear
                     break
                 if state.n + e["count"] > state.capacity:
