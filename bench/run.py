@@ -81,7 +81,7 @@ def time_to_solution(overrides, end_time):
     """Step a fresh dam break from rest to end_time; kernels are compiled by the earlier measure()."""
     import taichi as ti
     sim = new_sim(DAM, overrides)
-    nf, steps = sim.state.n_moving, 0
+    nf, steps, load = sim.state.n_moving, 0, os.getloadavg()[0]
     t = time.perf_counter()
     while sim.time < end_time * (1 - 1e-12):
         sim.step(dt_cap=end_time - sim.time)
@@ -89,13 +89,14 @@ def time_to_solution(overrides, end_time):
     ti.sync()
     wall = time.perf_counter() - t
     return {"particles": nf, "steps": steps, "wall_s": wall, "rate": nf * steps / wall,
-            "simulated_time": sim.time}
+            "simulated_time": sim.time, "load": load}
 
 
 def pysph(spacing, end_time, python):
     """PySPH's result dict, or {"skipped": why} in one line."""
     cmd = [python, str(ROOT / "bench" / "pysph_dam_break.py"), "--spacing", repr(spacing),
            "--time", repr(end_time), "--json"]
+    load = os.getloadavg()[0]
     try:
         p = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
     except (OSError, subprocess.TimeoutExpired) as e:
@@ -103,12 +104,16 @@ def pysph(spacing, end_time, python):
     if p.returncode != 0:
         lines = [ln for ln in (p.stderr + p.stdout).splitlines() if ln.strip()]
         return {"skipped": lines[-1].strip() if lines else f"exit {p.returncode}"}
-    return json.loads(p.stdout.strip().splitlines()[-1])
+    return {**json.loads(p.stdout.strip().splitlines()[-1]), "load": load}
 
 
 def machine():
-    return (f"{datetime.date.today()} on {platform.processor() or platform.machine()}, {os.cpu_count()} "
-            "cores")
+    cpu = platform.processor() or platform.machine()
+    try:
+        cpu = next(ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return f"{datetime.date.today()} on {cpu}, {os.cpu_count()} cores"
 
 
 def table(results, arch):
@@ -127,21 +132,38 @@ def table(results, arch):
     return "\n".join(lines)
 
 
+PYSPH_NOTE = """## Beside PySPH
+
+`python bench/run.py --sizes 10k,40k --time 0.02 --pysph --repeat 2 --write` steps the bench dam break
+from rest to t = T with taichi-mps and with PySPH 1.0b2's WCSPH dam break (`bench/pysph_dam_break.py`,
+`pip install -e ".[bench]"`: the scheme, Wendland quintic kernel, PEC integrator and adaptive time step
+of `pysph.examples.dam_break_2d`, with the particle mass rho0 dx^2 and the smoothing length 1.3 dx set
+from the same spacing, c0 = 62.6 m/s, the same 1 x 2 m lattice of water in the 4 x 3 m tank, four layers
+of boundary particles), each on both cores (PySPH with OpenMP, its threads waiting passively:
+OMP_WAIT_POLICY=PASSIVE; spinning made it 5.6 times slower on this shared machine), compile and setup
+excluded. Throughput is fluid particles times steps over that wall time, its ratio taichi-mps over
+PySPH; the time ratio is PySPH's time to solution over taichi-mps's, so above 1 taichi-mps is faster.
+The two take different steps: taichi-mps 0.2 l0 / c0, PySPH its CFL rule, 0.3 h / c0 with h = 1.3 dx
+(about 1.9 times longer) after 50 damped steps."""
+
+
 def comparison(rows, repeat):
-    lines = [f"Measured {machine()}, float32 (taichi-mps) and float64 (PySPH); `python bench/run.py "
-             f"--sizes ... --time T --pysph --repeat {repeat}`, the better of {repeat} runs of each code.", "",
+    lines = [PYSPH_NOTE, "", f"Measured {machine()}, float32 (taichi-mps) and float64 (PySPH), the better of "
+             f"{repeat} runs of each code, the two codes alternating; load: the 1-minute load average as each "
+             "kept run started.", "",
              "| spacing m | fluid particles | physical time s | steps taichi-mps / PySPH | M particle-steps/s "
-             "taichi-mps / PySPH | throughput ratio | time to solution s taichi-mps / PySPH | time ratio |",
-             "|---|---|---|---|---|---|---|---|"]
+             "taichi-mps / PySPH | throughput ratio | time to solution s taichi-mps / PySPH | time ratio | load |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for t, p in rows:
         if "skipped" in p:
             lines.append(f"| {p['spacing']:.6g} | {t['particles']:,} | {t['simulated_time']:.3g} | {t['steps']} / - | "
-                         f"{t['rate'] / 1e6:.2f} / - | - | {t['wall_s']:.1f} / - | PySPH skipped: {p['skipped']} |")
+                         f"{t['rate'] / 1e6:.2f} / - | - | {t['wall_s']:.1f} / - | PySPH skipped: {p['skipped']} | "
+                         f"{t['load']:.1f} |")
             continue
         lines.append(f"| {p['spacing']:.6g} | {t['particles']:,} / {p['particles']:,} | {t['simulated_time']:.3g} | "
                      f"{t['steps']} / {p['steps']} | {t['rate'] / 1e6:.2f} / {p['rate'] / 1e6:.2f} | "
                      f"{t['rate'] / p['rate']:.2f} | {t['wall_s']:.1f} / {p['wall_s']:.1f} | "
-                     f"{p['wall_s'] / t['wall_s']:.2f} |")
+                     f"{p['wall_s'] / t['wall_s']:.2f} | {t['load']:.1f} / {p['load']:.1f} |")
     return "\n".join(lines)
 
 
@@ -194,13 +216,17 @@ def main():
               + "  ".join(f"{k} {v:.1f} ms" for k, v in r["phases_ms"].items()), flush=True)
         if a.time is None or path != DAM:
             continue
-        t = min((time_to_solution(ov, a.time) for _ in range(a.repeat)), key=lambda x: x["wall_s"])
+        ts, ps = [], []
+        for _ in range(a.repeat):      # the two codes alternate, so that both see the machine's load
+            ts.append(time_to_solution(ov, a.time))
+            if a.pysph:
+                ps.append(pysph(r["spacing"], a.time, a.pysph_python))
+        t = min(ts, key=lambda x: x["wall_s"])
         print(f"taichi-mps: {t['steps']} steps to t = {a.time:g} s in {t['wall_s']:.2f} s, "
               f"{t['rate'] / 1e6:.2f} M particle-steps/s", flush=True)
         if not a.pysph:
             continue
-        runs = [pysph(r["spacing"], a.time, a.pysph_python) for _ in range(a.repeat)]
-        p = min(runs, key=lambda x: x.get("wall_s", math.inf))
+        p = min(ps, key=lambda x: x.get("wall_s", math.inf))
         p.setdefault("spacing", r["spacing"])
         rows.append((t, p))
         if "skipped" in p:
