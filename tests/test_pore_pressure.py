@@ -1,7 +1,8 @@
 """The pore-water pressure behind the effective-stress yield of submerged sand (pore_pressure.py):
 hydrostatic below the water table, zero above it and in dry sand, and the water table carried on
-under sand that rises out of the water."""
+under sand that rises out of the water; and the sand surface of the overburden floor."""
 import numpy as np
+import pytest
 import taichi as ti
 
 from conftest import BASE, box, tank
@@ -59,3 +60,42 @@ def test_dry_sand_has_no_pore_pressure(ti_session, load, simulation):
     assert load(wet).materials["sand"]["pore_fluid"] == "none"
     sim = simulation(BASE + SAND + _tank(0.04, water=False), REST)
     assert np.all(_pore(sim, [[0.15, 0.01], [0.15, 0.03]]) == 0.0)
+
+
+def _surface(sim, particles):
+    """pore_pressure.sand_surface over ``particles``, (x, y, p) rows of sand (no walls): the column
+    levels (NO_LEVEL where there is none)."""
+    from taichi_mps.physics import pore_pressure
+    real, k = sim.state.np_real, len(particles)
+    rows = np.asarray(particles, float)
+    pos = ti.Vector.ndarray(2, sim.state.real, k)
+    pos.from_numpy(rows[:, :2].astype(real))
+    mat = ti.ndarray(ti.i32, k)
+    mat.from_numpy(np.full(k, sim.particles.material_names.index("sand"), np.int32))
+    rho, p = ti.ndarray(sim.state.real, k), ti.ndarray(sim.state.real, k)
+    rho.from_numpy(np.full(k, 2000.0, real))
+    p.from_numpy(rows[:, 2].astype(real))
+    top = ti.ndarray(sim.state.real, sim.ncol)
+    pore_pressure.sand_surface(sim.params(0.0), 0, k, pos, mat, sim.state.mat_kind, rho, p, sim.water_top,
+                               top)
+    return top.to_numpy()
+
+
+def test_sand_surface_follows_sand_resting_on_load_bearing_sand(ti_session, simulation):
+    """The sand surface under the overburden floor (pore_pressure.sand_surface): a stack whose lower
+    three particles carry load and whose upper two, at p = 0 like the top rows of a heap, rest on them
+    reaches the top of the upper two, and so does a particle resting against its side in the next
+    column; a particle falling with a gap of four spacings under it, and a string of touching particles
+    that carries no load anywhere (the start of a jet), set no surface."""
+    from taichi_mps.physics.pore_pressure import NO_LEVEL
+    sim = simulation(BASE + SAND + _tank(0.04, water=False), REST)
+    load = 10 * 2000.0 * 9.81 * 0.01
+    col = lambda x: int(np.floor((x - sim.col_x0) / 0.01))
+    stack = [(0.155, 0.005, load), (0.155, 0.015, load), (0.155, 0.025, load), (0.155, 0.035, 0.0),
+             (0.155, 0.045, 0.0), (0.155, 0.095, 0.0), (0.165, 0.035, 0.0)]
+    jet = [(0.255, 0.1 + 0.01 * k, 0.0) for k in range(6)]
+    top = _surface(sim, stack + jet)
+    assert top[col(0.155)] == pytest.approx(0.05, abs=1e-6)
+    assert top[col(0.165)] == pytest.approx(0.04, abs=1e-6)
+    assert top[col(0.255)] < 0.5 * NO_LEVEL
+    assert top[col(0.145)] < 0.5 * NO_LEVEL

@@ -15,7 +15,16 @@ form neglects the seepage pressure of a flowing pore fluid; docs/rheology.md dis
 matters. Gravity is taken along -y.
 
 `sand_surface` and `overburden_floor` give the yield pressure a floor near the sand's own free
-surface (see overburden_floor).
+surface (see overburden_floor). The surface is that of the sand body that carries a load and of the
+sand resting on it, per column: load-bearing sand (a Bingham particle whose effective pressure exceeds
+half a spacing of its buoyant overburden) sets it at its centre plus 1.5 spacings, and a Bingham
+particle resting on that surface (its centre less than CONTACT spacings above the centre of the top
+row beneath it, in its own column or the next: a gap under it of less than half a spacing) raises it
+to its own top, followed up CLIMB_PASSES contacts.
+The pressure of a single WC-MPS particle near a free surface scatters by about its overburden (in a
+poured heap at rest, 45 % of the sand fails the load-bearing test, most of it in the top rows), yet
+every such particle lies on the loaded body, so it belongs to it. Sand falling through the air or
+settling through water touches no loaded sand, so it sets no surface and gets no floor.
 """
 import taichi as ti
 
@@ -84,13 +93,16 @@ def sample(P: StepParams, top: Arr, pts: VecArr, out: Arr):
         out[k] = pore_pressure(P, top, pts[k])
 
 
-@ti.kernel
-def sand_surface(P: StepParams, nw: ti.i32, n: ti.i32, pos: VecArr, mat: Arr, mat_kind: Arr, rho: Arr,
-                 p: Arr, water: Arr, top: Arr):
-    """The top of the load-bearing sand per column: the highest Bingham particle whose effective
-    pressure p - p_w exceeds half a spacing of its buoyant overburden, plus 1.5 spacings (the top row
-    above it has the truncated pressure of a free surface). Sand in free fall through the air or
-    settling through water carries no load, so a falling jet sets no surface and gets no floor."""
+CONTACT = 1.5          # of l0: a particle whose centre is nearer the top particle beneath rests on it
+CLIMB_PASSES = 8       # contacts followed up from the load-bearing sand, one per pass
+
+
+@ti.func
+def _load_bearing_top(P: StepParams, nw, n, pos: ti.template(), mat: ti.template(), mat_kind: ti.template(),
+                      rho: ti.template(), p: ti.template(), water: ti.template(), top: ti.template()):
+    """Per column, the highest Bingham particle whose effective pressure p - p_w exceeds half a spacing
+    of its buoyant overburden, plus 1.5 spacings (the top row above it has the truncated pressure of a
+    free surface)."""
     for c in range(P.ncol):
         top[c] = NO_LEVEL
     for i in range(nw, n):
@@ -101,6 +113,54 @@ def sand_surface(P: StepParams, nw: ti.i32, n: ti.i32, pos: VecArr, mat: Arr, ma
             if p[i] - pw > 0.5 * buoyant * ti.max(-P.gravity.y, 0.0) * P.l0:
                 c = column(P, x)
                 ti.atomic_max(top[c], x.y + 1.5 * P.l0)
+
+
+@ti.func
+def _climb(P: StepParams, nw, n, pos: ti.template(), mat: ti.template(), mat_kind: ti.template(),
+           below: ti.template(), top: ti.template()):
+    """One contact up: a Bingham particle whose centre lies less than CONTACT spacings above the centre
+    of the top row of the sand found so far (the surface in ``below`` less half a spacing), in its own
+    column or a neighbouring one, rests on that sand and raises its column's surface (``top``, a copy
+    of ``below`` to begin with) to its own top. Reading one array and writing the other keeps the result
+    independent of the order of the threads."""
+    for c in range(P.ncol):
+        below[c] = top[c]
+    for i in range(nw, n):
+        if mat[i] >= 0 and mat_kind[mat[i]] == 1:
+            x = pos[i]
+            c = column(P, x)
+            support = below[c]
+            if c > 0:
+                support = ti.max(support, below[c - 1])
+            if c < P.ncol - 1:
+                support = ti.max(support, below[c + 1])
+            if support > 0.5 * NO_LEVEL and x.y - (support - 0.5 * P.l0) < CONTACT * P.l0:
+                ti.atomic_max(top[c], x.y + 0.5 * P.l0)
+
+
+@ti.kernel
+def _sand_surface(P: StepParams, nw: ti.i32, n: ti.i32, pos: VecArr, mat: Arr, mat_kind: Arr, rho: Arr,
+                  p: Arr, water: Arr, top: Arr, below: Arr):
+    _load_bearing_top(P, nw, n, pos, mat, mat_kind, rho, p, water, top)
+    for _ in ti.static(range(CLIMB_PASSES)):
+        _climb(P, nw, n, pos, mat, mat_kind, below, top)
+
+
+_scratch = {}
+
+
+def sand_surface(P, nw, n, pos, mat, mat_kind, rho, p, water, top):
+    """The top of the load-bearing sand per column, and of the sand resting on it, into ``top``.
+
+    Seeds: the load-bearing sand (_load_bearing_top). Then CLIMB_PASSES times, a Bingham particle
+    resting on that surface (_climb) raises its column's surface to its own top. Sand in free fall
+    through the air or settling through water carries no load and rests on no loaded sand, so a
+    falling jet sets no surface and gets no floor. One launch; ``below`` is a scratch copy of ``top``."""
+    key = (tuple(top.shape), top.dtype)
+    below = _scratch.get(key)
+    if below is None:
+        below = _scratch[key] = ti.ndarray(top.dtype, top.shape)
+    _sand_surface(P, nw, n, pos, mat, mat_kind, rho, p, water, top, below)
 
 
 @ti.func
