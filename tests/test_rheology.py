@@ -127,11 +127,15 @@ snapshots = true
 
 @pytest.mark.slow
 @pytest.mark.parametrize("phi", [
-    pytest.param(25.0, marks=pytest.mark.xfail(strict=True, reason="flanks at 15.1 / 14.1 deg for phi = 25 "
-                                               "at 1 cm, 2026-12-13 (15.1 / 15.0 on 2026-12-12; issue 4)")),
-    pytest.param(30.0, marks=pytest.mark.xfail(strict=True, reason="flanks at 15.0 / 11.8 deg for phi = 30 "
-                                               "at 1 cm since the load-bearing surface floor (32c52dd), "
-                                               "2026-12-13; 31.1 / 30.7 before it (issue 4)"))])
+    pytest.param(25.0, marks=pytest.mark.xfail(strict=True, reason="flanks at 11.4 / 21.2 deg for phi = 25 "
+                                               "at 1 cm with the surface of the sand resting on loaded sand, "
+                                               "2026-12-13 (27.1 / 21.2 fitted from the toe up: the left fit "
+                                               "takes in a dip of the summit plateau); 15.1 / 14.1 with the "
+                                               "load-bearing seeds alone (issue 4)")),
+    # phi = 30: 31.2 / 31.9 deg at 1 cm, 2026-12-13 (23.3 / 12.8 with the load-bearing seeds alone at the
+    # same commit); a heap of about 100 particles whose 20-80 % fit a single column can swing by 15 deg
+    # (docs/rheology.md, Validation)
+    30.0])
 def test_poured_heap_stands_at_the_friction_angle(ti_session, tmp_path, phi):
     """Angle of repose (issue 4): sand poured slowly onto a floor (scenes/sand_heap.toml, 1 cm spacing,
     a few minutes each) builds a heap whose flanks lie within 3 degrees of phi."""
