@@ -229,6 +229,12 @@ class Simulation:
         neighbour lists are rebuilt before the next pass."""
         self._moved = math.inf
 
+    def set_list_motion(self, moved):
+        """The displacement since the neighbour lists were built (a restored checkpoint's), with the
+        list capacity re-sent to the kernels."""
+        self._moved = moved
+        self._step_array = None
+
     def build_lists(self):
         """The cell grid and the neighbour lists at the current positions."""
         s = self.state
@@ -246,6 +252,14 @@ class Simulation:
         self.positions_changed()            # the particles moved to other slots
 
     # ------------------------------------------------------------ reporting
+
+    def bytes_per_particle(self):
+        """Device memory per particle slot: the particle arrays, the cell grid and the neighbour lists
+        (the implicit solve's scratch vectors too, where it is on)."""
+        b = self.state.bytes_per_particle() + self.grid.bytes_per_particle() + self.lists.bytes_per_particle()
+        if self.implicit is not None:
+            b += self.implicit.bytes_per_particle()
+        return b
 
     @property
     def fluid_count(self):

@@ -45,6 +45,9 @@ def operator_row(g: GridInfo, P: StepParams, i, nw, nbr: ti.template(), cnt: ti.
     di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
     acc = ti.math.vec2(0.0, 0.0)
     dsum = 0.0
+    xv = x[i]
+    inv_di = 1.0 / di
+    bw = 0.0
     for m in range(cnt[i]):
         j = nbr[i * P.list_cap + m]
         d = min_image(g, pos[j] - xi)
@@ -54,12 +57,13 @@ def operator_row(g: GridInfo, P: StepParams, i, nw, nbr: ti.template(), cnt: ti.
             if j >= nw:
                 if mat[j] >= 0:
                     mij = harmonic_mean(mui, mu[j])
-                    acc += mij * (x[i] - x[j]) * w
+                    acc += mij * (xv - x[j]) * w
                     dsum += mij * w
-            elif P.no_slip:
-                b = mui * (1.0 + wall_depth[j] / di) * w
-                acc += b * x[i]
-                dsum += b
+            else:
+                bw += (1.0 + wall_depth[j] * inv_di) * w      # beta_j w_j
+    if P.no_slip:
+        acc += mui * bw * xv
+        dsum += mui * bw
     return acc, dsum
 
 
@@ -214,6 +218,10 @@ class ImplicitViscosity:
         self.max_iterations = max_iterations
         self.iterations = 0       # total over the run
         self.solves = 0
+
+    def bytes_per_particle(self):
+        real = 8 if self.x.dtype == ti.f64 else 4
+        return 5 * 2 * real + real + 2 * 8         # x, r, z, p, ap; diag; the f64 terms
 
     def solve(self, g, nl, P, s, dt):
         """Predictor with the viscous term implicit; s.acc holds gravity plus explicit terms."""

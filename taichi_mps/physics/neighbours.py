@@ -12,7 +12,8 @@ On a 40k-particle lattice a pass over the lists took a third of the time of a pa
 (2.3 against 6.3 ms, docs/performance.md): about 39 candidates of which 30 are neighbours, read in
 order, against about 81 places in a 5 x 5 block of cells. Each list is sorted by particle index, so
 every sum over neighbours runs in the same order whenever the list was built (a resumed run gives the
-same bits as an uninterrupted one in deterministic mode) and reads memory forwards.
+same bits as an uninterrupted one in deterministic mode, given the same lists: checkpoints keep them,
+since a compiled loop may split a sum by list position) and reads memory forwards.
 
 Wall particles list only moving neighbours (the wall pressure extrapolation needs no others). A
 particle with more candidates than the list holds sets ``overflow``; the simulation then enlarges the
@@ -91,6 +92,21 @@ class NeighbourLists:
             grown = True
         self.builds += 1
         return grown
+
+    def capture(self, n):
+        """Host copies of the lists of particles [0, n), for a checkpoint: a resumed run must sum over
+        the very same lists (the compiled loops may split a sum by list position), not rebuilt ones."""
+        return self.nbr.to_numpy()[: n * self.cap], self.cnt.to_numpy()[:n]
+
+    def restore(self, cap, nbr, cnt):
+        if cap != self.cap:
+            self._allocate(cap)
+        full = self.nbr.to_numpy()
+        full[: len(nbr)] = nbr
+        self.nbr.from_numpy(full)
+        counts = np.zeros(self.capacity, np.int32)
+        counts[: len(cnt)] = cnt
+        self.cnt.from_numpy(counts)
 
     def bytes_per_particle(self):
         return 4 * self.cap + 4

@@ -116,7 +116,7 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
         psum = p[i]
         wsum = 1.0
         bingham = P.yield_stress and mat_kind[mat[i]] == BINGHAM
-        di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
+        inv_di = 1.0 / face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
         for m in range(cnt[i]):
             j = nbr[i * P.list_cap + m]
             if mat[j] < 0:
@@ -131,7 +131,7 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
                     wsum += w
                     du = vel[j] - ui
                     if j < nw and P.no_slip:
-                        du = -(1.0 + wall_depth[j] / di) * ui   # the wall's mirrored velocity
+                        du = -(1.0 + wall_depth[j] * inv_di) * ui   # the wall's mirrored velocity
                     grad_u += du.outer_product(d) * (w / r2)
                 a += p[j] * e
                 b += e

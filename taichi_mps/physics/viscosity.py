@@ -77,6 +77,8 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr:
         plain = ti.math.vec2(0.0, 0.0)
         hyper = ti.math.vec2(0.0, 0.0)
         li = lap_old[i]
+        inv_di = 1.0 / di
+        bw = 0.0
         for m in range(cnt[i]):
             j = nbr[i * P.list_cap + m]
             d = min_image(g, pos[j] - xi)
@@ -88,10 +90,12 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr:
                         lap += harmonic_mean(mui, mu[j]) * (vel[j] - ui) * w
                         plain += (vel[j] - ui) * w
                         hyper += (lap_old[j] - li) * w
-                elif P.no_slip:
-                    beta = 1.0 + wall_depth[j] / di
-                    lap -= mui * beta * ui * w
-                    plain -= beta * ui * w
+                else:
+                    bw += (1.0 + wall_depth[j] * inv_di) * w      # beta_j w_j
+        if P.no_slip:
+            # the walls' mirrored velocities -beta_j u_i, summed once (u_i is common to them)
+            lap -= mui * bw * ui
+            plain -= bw * ui
         lap_new[i] = coef * plain
         visc = coef * lap / rho[i]
         if P.implicit:
