@@ -15,7 +15,7 @@ from .physics.neighbours import SKIN, NeighbourLists
 from .physics.implicit_viscosity import ImplicitViscosity
 from .physics.initial import default_sound_speed, hydrostatic_positions
 from .physics.kernel import lattice_constants, vertical_compression_gain
-from .physics.params import STEP_LAYOUT, StepParams, pack_step
+from .physics.params import STEP_LAYOUT, pack_step
 from .physics.rheology import BINGHAM, material_tables, pore_fluid_index
 
 CLEARANCE = 0.1         # of l0: least distance a particle keeps from a wall face
@@ -89,17 +89,6 @@ class Simulation:
 
     # ------------------------------------------------------------ the step
 
-    def params(self, dt):
-        """The StepParams struct with time step dt, for the kernels that still take it as an argument
-        (pore_pressure.py): built once, then only dt changes."""
-        if getattr(self, "_params", None) is None:
-            import taichi as ti
-            v = self._param_values()
-            self._params = StepParams(**{k: ti.math.vec2(*x) if isinstance(x, tuple) else x
-                                         for k, x in v.items()}, dt=0.0)
-        self._params.dt = dt
-        return self._params
-
     @property
     def step_array(self):
         """The same constants packed for params.step_params (uploaded once; dt goes as a scalar)."""
@@ -137,7 +126,7 @@ class Simulation:
             dt, name = dt_cap, "output"
         self.limit_steps[name] = self.limit_steps.get(name, 0) + 1
         t0 = time.perf_counter()
-        s, g, P = self.state, self.grid, self.params(dt)
+        s, g = self.state, self.grid
         mark = self._phase_clock()
         if self.steps % REORDER_EVERY == 0:
             self.reorder()
@@ -159,10 +148,10 @@ class Simulation:
             self.build_lists()
             L, A = self.lists, self.step_array
             mark("neighbour search")
-        self._pressure(P)
+        self._pressure(dt)
         mark("number density and pressure")
         if self.has_sand:
-            pore_pressure.sand_surface(P, nw, n, s.pos, s.mat, s.mat_kind, s.rho, s.p, self.water_top,
+            pore_pressure.sand_surface(A, dt, nw, n, s.pos, s.mat, s.mat_kind, s.rho, s.p, self.water_top,
                                        self.sand_top)
         step.corrector(g.info, A, dt, nw, n, L.nbr, L.cnt, s.pos, s.vel, s.acc, s.mat, s.rho, s.p, s.q,
                        s.dvel, s.mu, s.mat_kind, s.mat_mu, s.mat_coh, s.mat_tan, s.mat_cap, self.water_top,
@@ -211,18 +200,18 @@ class Simulation:
             last[0] = now
         return mark
 
-    def _pressure(self, P):
-        s, g, L = self.state, self.grid, self.lists
+    def _pressure(self, dt):
+        s, g, L, A = self.state, self.grid, self.lists, self.step_array
         if self.pore_mat >= 0:
-            pore_pressure.water_table(P, s.n_wall, s.n, s.pos, s.mat, self.water_top)
-        step.number_density_and_pressure(g.info, self.step_array, P.dt, s.n_wall, s.n, L.nbr, L.cnt,
+            pore_pressure.water_table(A, dt, s.n_wall, s.n, s.pos, s.mat, self.water_top)
+        step.number_density_and_pressure(g.info, A, dt, s.n_wall, s.n, L.nbr, L.cnt,
                                          s.pos, s.vel, s.mat, s.rho, s.wall_layer, s.nd, s.p, s.q, s.wdist,
                                          s.wnear)
 
     def refresh(self):
         """Number density and pressure at the current positions (before the first step)."""
         self.build_lists()
-        self._pressure(self.params(0.0))
+        self._pressure(0.0)
 
     def positions_changed(self):
         """Call after setting the particle arrays from outside the step (a restored checkpoint): the

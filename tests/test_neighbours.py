@@ -3,7 +3,6 @@ within the list radius is listed, nothing else, in increasing index; periodic se
 particle has more candidates than the lists hold; and a simulation rebuilds them before any particle
 has moved half the skin."""
 import numpy as np
-import pytest
 
 L0 = 0.01
 

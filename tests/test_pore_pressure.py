@@ -25,7 +25,7 @@ def _pore(sim, pts):
     p = ti.Vector.ndarray(2, sim.state.real, len(pts))
     p.from_numpy(np.asarray(pts, sim.state.np_real))
     out = ti.ndarray(sim.state.real, len(pts))
-    pore_pressure.sample(sim.params(0.0), sim.water_top, p, out)
+    pore_pressure.sample(sim.step_array, 0.0, sim.water_top, p, out)
     return out.to_numpy()
 
 
@@ -76,7 +76,7 @@ def _surface(sim, particles):
     rho.from_numpy(np.full(k, 2000.0, real))
     p.from_numpy(rows[:, 2].astype(real))
     top = ti.ndarray(sim.state.real, sim.ncol)
-    pore_pressure.sand_surface(sim.params(0.0), 0, k, pos, mat, sim.state.mat_kind, rho, p, sim.water_top,
+    pore_pressure.sand_surface(sim.step_array, 0.0, 0, k, pos, mat, sim.state.mat_kind, rho, p, sim.water_top,
                                top)
     return top.to_numpy()
 

@@ -1,6 +1,6 @@
 """The per-step constants every solver kernel reads.
 
-They travel to a kernel as one small array (`pack_step`) and are unpacked into the `StepParams` struct
+They travel to a kernel as one small array (Simulation.step_array) (`pack_step`) and are unpacked into the `StepParams` struct
 at the top of the kernel (`step_params`), with the time step dt as a scalar argument: a struct
 argument of two dozen members costs the host about ten times more per launch than the whole
 arithmetic of a step of a small scene (measured 380 us against 27 us for an array, Taichi 1.7 on the

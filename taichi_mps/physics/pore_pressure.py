@@ -29,7 +29,7 @@ settling through water touches no loaded sand, so it sets no surface and gets no
 import taichi as ti
 
 from .grid import Arr, VecArr
-from .params import StepParams
+from .params import StepParams, step_params
 
 NO_LEVEL = -1.0e30
 
@@ -47,8 +47,9 @@ def buoyant_density(P: StepParams, rho, pw):
 
 
 @ti.kernel
-def water_table(P: StepParams, nw: ti.i32, n: ti.i32, pos: VecArr, mat: Arr, top: Arr):
+def water_table(pa: Arr, dt: float, nw: ti.i32, n: ti.i32, pos: VecArr, mat: Arr, top: Arr):
     """h per column into ``top``: highest pore-fluid particle top, gaps filled from the nearest."""
+    P = step_params(pa, dt)
     for c in range(P.ncol):
         top[c] = NO_LEVEL
     for i in range(nw, n):
@@ -87,8 +88,9 @@ def pore_pressure(P: StepParams, top: ti.template(), x):
 
 
 @ti.kernel
-def sample(P: StepParams, top: Arr, pts: VecArr, out: Arr):
+def sample(pa: Arr, dt: float, top: Arr, pts: VecArr, out: Arr):
     """p_w at given points (tests and output; not in the step loop)."""
+    P = step_params(pa, dt)
     for k in range(pts.shape[0]):
         out[k] = pore_pressure(P, top, pts[k])
 
@@ -139,8 +141,9 @@ def _climb(P: StepParams, nw, n, pos: ti.template(), mat: ti.template(), mat_kin
 
 
 @ti.kernel
-def _sand_surface(P: StepParams, nw: ti.i32, n: ti.i32, pos: VecArr, mat: Arr, mat_kind: Arr, rho: Arr,
+def _sand_surface(pa: Arr, dt: float, nw: ti.i32, n: ti.i32, pos: VecArr, mat: Arr, mat_kind: Arr, rho: Arr,
                   p: Arr, water: Arr, top: Arr, below: Arr):
+    P = step_params(pa, dt)
     _load_bearing_top(P, nw, n, pos, mat, mat_kind, rho, p, water, top)
     for _ in ti.static(range(CLIMB_PASSES)):
         _climb(P, nw, n, pos, mat, mat_kind, below, top)
@@ -149,7 +152,7 @@ def _sand_surface(P: StepParams, nw: ti.i32, n: ti.i32, pos: VecArr, mat: Arr, m
 _scratch = {}
 
 
-def sand_surface(P, nw, n, pos, mat, mat_kind, rho, p, water, top):
+def sand_surface(pa, dt, nw, n, pos, mat, mat_kind, rho, p, water, top):
     """The top of the load-bearing sand per column, and of the sand resting on it, into ``top``.
 
     Seeds: the load-bearing sand (_load_bearing_top). Then CLIMB_PASSES times, a Bingham particle
@@ -160,7 +163,7 @@ def sand_surface(P, nw, n, pos, mat, mat_kind, rho, p, water, top):
     below = _scratch.get(key)
     if below is None:
         below = _scratch[key] = ti.ndarray(top.dtype, top.shape)
-    _sand_surface(P, nw, n, pos, mat, mat_kind, rho, p, water, top, below)
+    _sand_surface(pa, dt, nw, n, pos, mat, mat_kind, rho, p, water, top, below)
 
 
 @ti.func
