@@ -81,17 +81,19 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr:
         bw = 0.0
         for m in range(cnt[i]):
             j = nbr[i * P.list_cap + m]
+            if mat[j] < 0:
+                continue                    # removed since the list was built
             d = min_image(g, pos[j] - xi)
             r2 = d.dot(d)
             if r2 < re2:
                 w = weight(ti.sqrt(r2), P.re_l)
-                if j >= nw:
-                    if mat[j] >= 0:
-                        lap += harmonic_mean(mui, mu[j]) * (vel[j] - ui) * w
-                        plain += (vel[j] - ui) * w
-                        hyper += (lap_old[j] - li) * w
-                else:
+                if j < nw:
                     bw += (1.0 + wall_depth[j] * inv_di) * w      # beta_j w_j
+                else:
+                    du = vel[j] - ui
+                    lap += harmonic_mean(mui, mu[j]) * du * w
+                    plain += du * w
+                    hyper += (lap_old[j] - li) * w
         if P.no_slip:
             # the walls' mirrored velocities -beta_j u_i, summed once (u_i is common to them)
             lap -= mui * bw * ui
