@@ -20,6 +20,7 @@ import taichi as ti
 
 from . import inflow
 from .grid import Arr, VecArr
+from .params import serial_light
 
 
 # the strip of an inlet, packed into a small host array (vector arguments cost a launch far more):
@@ -42,6 +43,7 @@ def _in_strip(s: ti.template(), x):
 def _crowded(pos: VecArr, mat: Arr, nw: ti.i32, n: ti.i32, strip: Arr, out: Arr):
     """Number of moving particles within the strip the next row will occupy, into out[0]."""
     out[0] = 0
+    ti.loop_config(serialize=ti.static(serial_light()))
     for i in range(nw, n):
         if mat[i] >= 0 and _in_strip(strip, pos[i]):
             ti.atomic_add(out[0], 1)
@@ -52,6 +54,7 @@ def _drive(pos: VecArr, vel: VecArr, mat: Arr, nw: ti.i32, n: ti.i32, strip: Arr
     """Set the inflow velocity on every particle in the strip in front of the inlet: the inflow is a
     piston, and pushes out what stands in front of it (the water filling a submerged nozzle) as well
     as its own material."""
+    ti.loop_config(serialize=ti.static(serial_light()))
     for i in range(nw, n):
         if mat[i] >= 0 and _in_strip(strip, pos[i]):
             vel[i] = ti.math.vec2(strip[6], strip[7])
@@ -61,6 +64,7 @@ def _drive(pos: VecArr, vel: VecArr, mat: Arr, nw: ti.i32, n: ti.i32, strip: Arr
 def _emit(pos: VecArr, vel: VecArr, mat: Arr, rho: Arr, mu: Arr, acc: VecArr, dvel: VecArr, lap: VecArr,
           lap_next: VecArr, p: Arr, wnear: Arr, first: ti.i32, m: ti.i32, origin: ti.math.vec2,
           step: ti.math.vec2, velocity: ti.math.vec2, material: ti.i32, density: float, viscosity: float):
+    ti.loop_config(serialize=ti.static(serial_light()))
     for k in range(m):
         i = first + k
         pos[i] = origin + (k + 0.5) * step

@@ -8,7 +8,7 @@ compiles once per process, whatever the number of scenes run in it.
 import numpy as np
 import taichi as ti
 
-from .params import real_type
+from .params import real_type, serial_light
 
 STATS = 8           # per-step reductions read back by the host: see integrate.STAT_*
 PER_PARTICLE = ("pos", "vel", "acc", "dvel", "lap", "lap_next", "rho", "mu", "nd", "p", "q", "wdist",
@@ -20,6 +20,7 @@ VECTORS = ("pos", "vel", "acc", "dvel", "lap", "lap_next")
 
 @ti.kernel
 def _mark_removed(mat: ti.types.ndarray(), a: ti.i32, b: ti.i32):
+    ti.loop_config(serialize=ti.static(serial_light()))
     for i in range(a, b):
         mat[i] = -1
 
@@ -27,8 +28,10 @@ def _mark_removed(mat: ti.types.ndarray(), a: ti.i32, b: ti.i32):
 @ti.kernel
 def _gather(src: ti.types.ndarray(), tmp: ti.types.ndarray(), order: ti.types.ndarray(), nw: ti.i32,
             m: ti.i32):
+    ti.loop_config(serialize=ti.static(serial_light()))
     for k in range(m):
         tmp[k] = src[order[k]]
+    ti.loop_config(serialize=ti.static(serial_light()))
     for k in range(m):
         src[nw + k] = tmp[k]
 

@@ -18,7 +18,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from .params import real_type
+from .params import real_type, serial_light
 
 SCAN_BLOCK = 256
 REACH = 2                       # cells of half the support: a 5 x 5 block holds every neighbour
@@ -103,8 +103,10 @@ def min_image(g: GridInfo, d):
 def _count(g: GridInfo, pos: ti.template(), mat: ti.template(), first, n, cell: ti.template(),
            rank: ti.template(), count: ti.template()):
     """Each live particle's cell and its slot within the cell (atomic counter)."""
+    ti.loop_config(serialize=ti.static(serial_light()))
     for c in range(count.shape[0]):
         count[c] = 0
+    ti.loop_config(serialize=ti.static(serial_light()))
     for i in range(n):
         if i >= first and mat[i] >= 0:
             cc = cell_of(g, pos[i])
@@ -119,6 +121,7 @@ def _count(g: GridInfo, pos: ti.template(), mat: ti.template(), first, n, cell: 
 def _scan(count: ti.template(), start: ti.template(), block: ti.template(), ncell):
     """start[k] = sum of count[0..k-1]; start[ncell] = total."""
     nb = (ncell + SCAN_BLOCK - 1) // SCAN_BLOCK
+    ti.loop_config(serialize=ti.static(serial_light()))
     for b in range(nb):
         s = 0
         for k in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, ncell)):
@@ -132,6 +135,7 @@ def _scan(count: ti.template(), start: ti.template(), block: ti.template(), ncel
             block[k] = acc
             acc += s
         start[ncell] = acc
+    ti.loop_config(serialize=ti.static(serial_light()))
     for b in range(nb):
         s = block[b]
         for k in range(b * SCAN_BLOCK, ti.min((b + 1) * SCAN_BLOCK, ncell)):
@@ -147,6 +151,7 @@ def exclusive_scan(count: Arr, start: Arr, block: Arr, ncell: ti.i32):
 
 @ti.func
 def _place(n, cell: ti.template(), rank: ti.template(), start: ti.template(), order: ti.template()):
+    ti.loop_config(serialize=ti.static(serial_light()))
     for i in range(n):
         if cell[i] >= 0:
             order[start[cell[i]] + rank[i]] = i
@@ -155,6 +160,7 @@ def _place(n, cell: ti.template(), rank: ti.template(), start: ti.template(), or
 @ti.func
 def _sort_cells(ncell, start: ti.template(), order: ti.template()):
     """Insertion sort of each cell's slice of ``order`` by particle index (a cell holds a handful)."""
+    ti.loop_config(serialize=ti.static(serial_light()))
     for c in range(ncell):
         a = start[c]
         for k in range(a + 1, start[c + 1]):

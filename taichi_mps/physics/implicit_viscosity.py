@@ -25,7 +25,7 @@ import taichi as ti
 from .grid import Arr, GridInfo, VecArr, grid_info, min_image
 from .integrate import REDUCE_BLOCKS, STAT_PREDICTED, block_range
 from .kernel import weight
-from .params import DIM, StepParams, step_params
+from .params import DIM, StepParams, serial_light, step_params
 from .viscosity import face_distance, harmonic_mean
 
 SUM_CHUNK = 256       # particles per partial sum of the fixed-order reductions
@@ -50,17 +50,18 @@ def operator_row(g: GridInfo, P: StepParams, i, nw, nbr: ti.template(), cnt: ti.
     bw = 0.0
     for m in range(cnt[i]):
         j = nbr[i * P.list_cap + m]
+        if mat[j] < 0:
+            continue                    # removed since the list was built
         d = min_image(g, pos[j] - xi)
         r2 = d.dot(d)
         if r2 < re2:
             w = weight(ti.sqrt(r2), P.re_l)
-            if j >= nw:
-                if mat[j] >= 0:
-                    mij = harmonic_mean(mui, mu[j])
-                    acc += mij * (xv - x[j]) * w
-                    dsum += mij * w
-            else:
+            if j < nw:
                 bw += (1.0 + wall_depth[j] * inv_di) * w      # beta_j w_j
+            else:
+                mij = harmonic_mean(mui, mu[j])
+                acc += mij * (xv - x[j]) * w
+                dsum += mij * w
     if P.no_slip:
         acc += mui * bw * xv
         dsum += mui * bw
@@ -77,6 +78,7 @@ def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, cnt: 
     g = grid_info(ga)
     P = step_params(pa, dt)
     coef = 2.0 * DIM / (P.lam * P.n0_lap) * P.dt
+    ti.loop_config(serialize=ti.static(serial_light()))
     for i in range(nw, n):
         x[i] = vel[i]
     for i in range(nw, n):
@@ -94,8 +96,10 @@ def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, cnt: 
             t = Vec64(ri.dot(zi), b.dot(b) / diag[i])
         terms[i] = t
     chunks = (n - nw + SUM_CHUNK - 1) // SUM_CHUNK
+    ti.loop_config(serialize=ti.static(serial_light()))
     for ch in range(chunks):
         partial[ch] = _chunk_sum(terms, nw, n, ch)
+    ti.loop_config(serialize=ti.static(serial_light()))
     for _ in range(1):
         tot = _serial_sum(partial, chunks)
         sums[0] = tot[0]
@@ -119,6 +123,7 @@ def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, 
     coef = 2.0 * DIM / (P.lam * P.n0_lap) * P.dt
     chunks = (n - nw + SUM_CHUNK - 1) // SUM_CHUNK
     for _it in ti.static(range(CG_BLOCK)):
+        ti.loop_config(serialize=ti.static(serial_light()))
         for _ in range(1):
             go = sums[2] > 0.0 and sums[0] > goal and sums[3] < max_iterations
             sums[2] = ti.select(go, 1.0, 0.0)
@@ -131,14 +136,17 @@ def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, 
                 ap[i] = api
                 t[0] = p[i].dot(api)
             terms[i] = t
+        ti.loop_config(serialize=ti.static(serial_light()))
         for ch in range(chunks):
             partial[ch] = _chunk_sum(terms, nw, n, ch)
+        ti.loop_config(serialize=ti.static(serial_light()))
         for _ in range(1):
             if sums[2] > 0.0:
                 pap = _serial_sum(partial, chunks)[0]
                 sums[4] = 0.0
                 if pap > 0.0:
                     sums[4] = sums[0] / pap
+        ti.loop_config(serialize=ti.static(serial_light()))
         for i in range(nw, n):
             t = Vec64(0.0, 0.0)
             if sums[2] > 0.0 and mat[i] >= 0:
@@ -150,8 +158,10 @@ def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, 
                 z[i] = zi
                 t[0] = ri.dot(zi)
             terms[i] = t
+        ti.loop_config(serialize=ti.static(serial_light()))
         for ch in range(chunks):
             partial[ch] = _chunk_sum(terms, nw, n, ch)
+        ti.loop_config(serialize=ti.static(serial_light()))
         for _ in range(1):
             if sums[2] > 0.0:
                 rz_new = _serial_sum(partial, chunks)[0]
@@ -162,6 +172,7 @@ def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, 
                 sums[3] += 1.0
                 if sums[4] == 0.0:
                     sums[2] = 0.0
+        ti.loop_config(serialize=ti.static(serial_light()))
         for i in range(nw, n):
             if sums[2] > 0.0 and mat[i] >= 0:
                 p[i] = z[i] + sums[5] * p[i]
@@ -191,6 +202,7 @@ def finish_predictor(nw: ti.i32, n: ti.i32, dt: float, mat: Arr, pos: VecArr, ve
     """u* = x, r* = r + dt u*; acc becomes (u* - u^n)/dt for the acceleration limit; the largest
     dt |u*| into stats (as integrate.predict)."""
     stats[STAT_PREDICTED] = 0.0
+    ti.loop_config(serialize=ti.static(serial_light()))
     for b in range(REDUCE_BLOCKS):
         lo, hi = block_range(b, nw, n)
         big = 0.0

@@ -14,7 +14,7 @@ import math
 import taichi as ti
 
 from .grid import GridInfo, Ref, min_image
-from .params import StepParams
+from .params import StepParams, serial_light
 from .viscosity import wall_face
 
 STAT_SPEED, STAT_ACCEL, STAT_BAD, STAT_REMOVED, STAT_CLAMPED = 0, 1, 2, 3, 4
@@ -34,6 +34,7 @@ def predict(nw: ti.i32, n: ti.i32, dt: float, pos: Ref, vel: Ref, acc: Ref, mat:
     """u* = u + dt a, r* = r + dt u*; stats[STAT_PREDICTED] = the largest dt |u*| (for the
     neighbour lists)."""
     stats[STAT_PREDICTED] = 0.0
+    ti.loop_config(serialize=ti.static(serial_light()))
     for b in range(REDUCE_BLOCKS):
         lo, hi = block_range(b, nw, n)
         big = 0.0
@@ -57,6 +58,7 @@ def correct(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, pos: Ref, vel: Re
     stats[STAT_CORRECTED] = 0.0
     # blocks of particles keep their own maxima and counts, so the reductions cost one atomic per
     # block instead of one per particle
+    ti.loop_config(serialize=ti.static(serial_light()))
     for b in range(REDUCE_BLOCKS):
         lo, hi = block_range(b, nw, n)
         smax = 0.0

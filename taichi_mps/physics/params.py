@@ -12,6 +12,16 @@ import taichi as ti
 DIM = 2
 
 
+def serial_light():
+    """Whether the light loops (a few operations per element: copies, reductions, the counting sort,
+    the integration) run serially, decided when a kernel compiles. On the CPU a parallel loop costs tens
+    of microseconds of handing work to the threads (measured here: seven parallel loops over 200
+    elements 213-597 us, serial 20 us; over 100k elements 557-881 against 453 us), more than such a
+    loop takes on one core; the neighbour passes, hundreds of operations per particle, stay parallel.
+    On a GPU every loop stays parallel."""
+    return ti.lang.impl.current_cfg().arch in (ti.x64, ti.arm64)
+
+
 def real_type():
     """The float type of the running Taichi (f32 or f64, from ti.init's default_fp)."""
     return ti.lang.impl.get_runtime().default_fp

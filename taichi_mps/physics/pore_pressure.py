@@ -29,7 +29,7 @@ settling through water touches no loaded sand, so it sets no surface and gets no
 import taichi as ti
 
 from .grid import Arr, VecArr
-from .params import StepParams, step_params
+from .params import StepParams, serial_light, step_params
 
 NO_LEVEL = -1.0e30
 
@@ -50,14 +50,17 @@ def buoyant_density(P: StepParams, rho, pw):
 def water_table(pa: Arr, dt: float, nw: ti.i32, n: ti.i32, pos: VecArr, mat: Arr, top: Arr):
     """h per column into ``top``: highest pore-fluid particle top, gaps filled from the nearest."""
     P = step_params(pa, dt)
+    ti.loop_config(serialize=ti.static(serial_light()))
     for c in range(P.ncol):
         top[c] = NO_LEVEL
+    ti.loop_config(serialize=ti.static(serial_light()))
     for i in range(nw, n):
         if mat[i] == P.pore_mat:
             c = column(P, pos[i])
             ti.atomic_max(top[c], pos[i].y + 0.5 * P.l0)
     # fill the gaps from the nearest column with a level, splitting each gap at its middle (one
     # serial task: a few hundred columns)
+    ti.loop_config(serialize=ti.static(serial_light()))
     for _ in range(1):
         found = -1
         for c in range(P.ncol):
@@ -91,6 +94,7 @@ def pore_pressure(P: StepParams, top: ti.template(), x):
 def sample(pa: Arr, dt: float, top: Arr, pts: VecArr, out: Arr):
     """p_w at given points (tests and output; not in the step loop)."""
     P = step_params(pa, dt)
+    ti.loop_config(serialize=ti.static(serial_light()))
     for k in range(pts.shape[0]):
         out[k] = pore_pressure(P, top, pts[k])
 
@@ -105,8 +109,10 @@ def _load_bearing_top(P: StepParams, nw, n, pos: ti.template(), mat: ti.template
     """Per column, the highest Bingham particle whose effective pressure p - p_w exceeds half a spacing
     of its buoyant overburden, plus 1.5 spacings (the top row above it has the truncated pressure of a
     free surface)."""
+    ti.loop_config(serialize=ti.static(serial_light()))
     for c in range(P.ncol):
         top[c] = NO_LEVEL
+    ti.loop_config(serialize=ti.static(serial_light()))
     for i in range(nw, n):
         if mat[i] >= 0 and mat_kind[mat[i]] == 1:
             x = pos[i]
@@ -125,8 +131,10 @@ def _climb(P: StepParams, nw, n, pos: ti.template(), mat: ti.template(), mat_kin
     column or a neighbouring one, rests on that sand and raises its column's surface (``top``, a copy
     of ``below`` to begin with) to its own top. Reading one array and writing the other keeps the result
     independent of the order of the threads."""
+    ti.loop_config(serialize=ti.static(serial_light()))
     for c in range(P.ncol):
         below[c] = top[c]
+    ti.loop_config(serialize=ti.static(serial_light()))
     for i in range(nw, n):
         if mat[i] >= 0 and mat_kind[mat[i]] == 1:
             x = pos[i]
