@@ -21,6 +21,7 @@ import json
 import math
 import os
 import platform
+import statistics
 import subprocess
 import sys
 import time
@@ -57,24 +58,31 @@ def measure(path, overrides, steps, warmup=0.0, case="dam break"):
         sim.step()
     for _ in range(5):
         sim.step()
-    s, g = sim.state, sim.grid
+    s = sim.state
     sim.profile = True
     sim.phase_seconds = {}
     for _ in range(steps):
         sim.step()
     phases = dict(sim.phase_seconds)
     sim.profile = False
-    # whole steps as the run loop takes them (reordering included)
+    # whole steps as the run loop takes them (reordering and list rebuilds included), in chunks of
+    # 16 steps (one reorder each): the median chunk, since other work on a shared machine slows
+    # some chunks several times over
     nf = s.n_moving
-    t = time.perf_counter()
-    for _ in range(steps):
-        sim.step()
-    ti.sync()
-    wall = time.perf_counter() - t
-    return {"case": case, "particles": nf, "spacing": sim.l0, "steps": steps, "rate": nf * steps / wall,
-            "ms_per_step": 1e3 * wall / steps, "compile_s": compile_s,
+    chunk = min(16, steps)
+    times = []
+    for _ in range(max(1, steps // chunk)):
+        t = time.perf_counter()
+        for _ in range(chunk):
+            sim.step()
+        ti.sync()
+        times.append((time.perf_counter() - t) / chunk)
+    per_step = statistics.median(times)
+    return {"case": case, "particles": nf, "spacing": sim.l0, "steps": chunk * len(times),
+            "rate": nf / per_step, "best_rate": nf / min(times),
+            "ms_per_step": 1e3 * per_step, "compile_s": compile_s,
             "phases_ms": {k: 1e3 * v / steps for k, v in phases.items()},
-            "bytes_per_particle": s.bytes_per_particle() + g.bytes_per_particle()}
+            "bytes_per_particle": sim.bytes_per_particle()}
 
 
 def time_to_solution(overrides, end_time):
@@ -119,14 +127,15 @@ def machine():
 def table(results, arch):
     seen = list(dict.fromkeys(k for r in results for k in r["phases_ms"]))
     phases = [k for k in PHASES if k in seen] + [k for k in seen if k not in PHASES]
-    lines = [f"Measured {machine()}, arch {arch}, float32; `python bench/run.py`. Phase columns in ms per "
-             "step.", "",
+    lines = [f"Measured {machine()}, arch {arch}, float32; `python bench/run.py`. Throughput and ms/step: "
+             "the median chunk of 16 steps (best chunk in brackets); phase columns in ms per step.", "",
              "| case | fluid particles | M particle-steps/s | ms/step | " + " | ".join(phases) +
              " | bytes/particle | first step (compile) s |",
              "|---|---|---|---|" + "---|" * len(phases) + "---|---|"]
     for r in results:
         ph = r["phases_ms"]
-        lines.append(f"| {r['case']} | {r['particles']:,} | {r['rate'] / 1e6:.2f} | {r['ms_per_step']:.1f} | "
+        lines.append(f"| {r['case']} | {r['particles']:,} | {r['rate'] / 1e6:.2f} ({r['best_rate'] / 1e6:.2f}) | "
+                     f"{r['ms_per_step']:.1f} | "
                      + " | ".join(f"{ph.get(k, 0.0):.2f}" for k in phases)
                      + f" | {r['bytes_per_particle']} | {r['compile_s']:.1f} |")
     return "\n".join(lines)
@@ -211,7 +220,8 @@ def main():
     for path, ov, steps, warmup, case in cases:
         r = measure(path, ov, steps, warmup, case + (f" (from t = {warmup:g} s)" if warmup else ""))
         results.append(r)
-        print(f"{r['case']}: {r['particles']:>9,d} particles  {r['rate'] / 1e6:6.2f} M particle-steps/s  "
+        print(f"{r['case']}: {r['particles']:>9,d} particles  {r['rate'] / 1e6:6.2f} M particle-steps/s "
+              f"(best chunk {r['best_rate'] / 1e6:.2f})  "
               f"{r['ms_per_step']:7.1f} ms/step  compile {r['compile_s']:.1f} s  "
               + "  ".join(f"{k} {v:.1f} ms" for k, v in r["phases_ms"].items()), flush=True)
         if a.time is None or path != DAM:
