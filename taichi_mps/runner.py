@@ -204,8 +204,20 @@ def _info(info, sim, wall_clock, fluid_steps, earlier=0.0):
         "time_step": {"limiting": max(sim.limit_steps, key=sim.limit_steps.get) if sim.limit_steps else None,
                       "steps_by_limit": dict(sim.limit_steps), "sound_speed": sim.c0,
                       "max_mach": sim.max_mach},
+        "viscous_solver": _viscous_solver(sim),
+        "neighbour_lists": {"builds": sim.lists.builds, "slots_per_particle": sim.lists.cap},
     })
     return info
+
+
+def _viscous_solver(sim):
+    """How the viscous term was integrated, with the CG work when implicit (issue 7: what the implicit
+    solve costs per step)."""
+    imp = sim.implicit
+    if imp is None:
+        return {"kind": "explicit"}
+    return {"kind": "implicit", "solves": imp.solves, "cg_iterations": imp.iterations,
+            "cg_iterations_per_step": imp.iterations / imp.solves if imp.solves else 0.0}
 
 
 def _progress(end, quiet):
