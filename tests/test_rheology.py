@@ -132,10 +132,12 @@ snapshots = true
                                                "2026-12-13 (27.1 / 21.2 fitted from the toe up: the left fit "
                                                "takes in a dip of the summit plateau); 15.1 / 14.1 with the "
                                                "load-bearing seeds alone (issue 4)")),
-    # phi = 30: 31.2 / 31.9 deg at 1 cm, 2026-12-13 (23.3 / 12.8 with the load-bearing seeds alone at the
-    # same commit); a heap of about 100 particles whose 20-80 % fit a single column can swing by 15 deg
-    # (docs/rheology.md, Validation)
-    30.0])
+    pytest.param(30.0, marks=pytest.mark.xfail(strict=True, reason="flanks at 22.6 / 24.4 deg for phi = 30 "
+                                               "at 1 cm at ea792ce; 31.2 / 31.9 at 8830507 with the same "
+                                               "rule, 13.9 / 29.8 before 60d0216: changes that alter only "
+                                               "the order of floating-point sums move the heap of ~100 "
+                                               "particles by up to 8 deg, so 1 cm is not a converged "
+                                               "measurement of repose (issue 4)"))])
 def test_poured_heap_stands_at_the_friction_angle(ti_session, tmp_path, phi):
     """Angle of repose (issue 4): sand poured slowly onto a floor (scenes/sand_heap.toml, 1 cm spacing,
     a few minutes each) builds a heap whose flanks lie within 3 degrees of phi."""
