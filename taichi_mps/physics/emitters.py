@@ -20,7 +20,7 @@ import taichi as ti
 
 from . import inflow
 from .grid import Arr, VecArr
-from .params import serial_light
+from .params import real_type, serial_light
 
 
 # the strip of an inlet, packed into a small host array (vector arguments cost a launch far more):
@@ -28,8 +28,11 @@ from .params import serial_light
 STRIP = 11
 
 
-def _strip(origin, tangent, normal, velocity, half_width, behind, ahead, dtype):
-    return np.array([*origin, *tangent, *normal, *velocity, half_width, behind, ahead], dtype)
+def _strip(out, origin, tangent, normal, velocity, half_width, behind, ahead):
+    """Fill the preallocated host array ``out`` (STRIP slots) with a strip; returns it."""
+    out[0:2], out[2:4], out[4:6], out[6:8] = origin, tangent, normal, velocity
+    out[8:11] = half_width, behind, ahead
+    return out
 
 
 @ti.func
@@ -101,6 +104,7 @@ class Emitters:
         self.emitted = 0
         self.refused = 0
         self._out = np.zeros(1, np.int32)     # written by _crowded straight into host memory
+        self._strip_buf = np.zeros(STRIP, np.float64 if real_type() == ti.f64 else np.float32)
 
     def __bool__(self):
         return bool(self.items)
@@ -117,15 +121,15 @@ class Emitters:
             u = speed * e["direction"]
             if speed > 0:
                 _drive(state.pos, state.vel, state.mat, state.n_wall, state.n,
-                       _strip(e["position"], e["tangent"], e["direction"], u, 0.5 * e["width"],
-                              0.5 * self.l0, self.l0, state.np_real))
+                       _strip(self._strip_buf, e["position"], e["tangent"], e["direction"], u,
+                              0.5 * e["width"], 0.5 * self.l0, self.l0))
             while speed > 0 and e["advance"] >= self.l0:
                 downstream = e["advance"] - self.l0
                 origin = e["position"] + downstream * e["direction"]
                 corner = origin - 0.5 * e["width"] * e["tangent"]
                 _crowded(state.pos, state.mat, state.n_wall, state.n,
-                         _strip(origin, e["tangent"], e["direction"], u, 0.5 * e["width"], 0.5 * self.l0,
-                                0.5 * self.l0, state.np_real), self._out)
+                         _strip(self._strip_buf, origin, e["tangent"], e["direction"], u,
+                                0.5 * e["width"], 0.5 * self.l0, 0.5 * self.l0), self._out)
                 if self._out[0] > 0:
                     e["advance"] = min(e["advance"], self.l0)     # wait for the inlet to clear
                     break

@@ -23,7 +23,7 @@ residual only between launches; a solve of a few thousand particles is otherwise
 import taichi as ti
 
 from .grid import Arr, GridInfo, VecArr, grid_info, min_image
-from .integrate import REDUCE_BLOCKS, STAT_PREDICTED, block_range
+from . import integrate
 from .kernel import weight
 from .params import DIM, StepParams, serial_light, step_params
 from .viscosity import face_distance, harmonic_mean
@@ -96,9 +96,7 @@ def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, cnt: 
             t = Vec64(ri.dot(zi), b.dot(b) / diag[i])
         terms[i] = t
     chunks = (n - nw + SUM_CHUNK - 1) // SUM_CHUNK
-    ti.loop_config(serialize=ti.static(serial_light()))
-    for ch in range(chunks):
-        partial[ch] = _chunk_sum(terms, nw, n, ch)
+    _chunk_sums(terms, partial, nw, n, chunks)
     ti.loop_config(serialize=ti.static(serial_light()))
     for _ in range(1):
         tot = _serial_sum(partial, chunks)
@@ -136,9 +134,7 @@ def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, 
                 ap[i] = api
                 t[0] = p[i].dot(api)
             terms[i] = t
-        ti.loop_config(serialize=ti.static(serial_light()))
-        for ch in range(chunks):
-            partial[ch] = _chunk_sum(terms, nw, n, ch)
+        _chunk_sums(terms, partial, nw, n, chunks)
         ti.loop_config(serialize=ti.static(serial_light()))
         for _ in range(1):
             if sums[2] > 0.0:
@@ -158,9 +154,7 @@ def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, 
                 z[i] = zi
                 t[0] = ri.dot(zi)
             terms[i] = t
-        ti.loop_config(serialize=ti.static(serial_light()))
-        for ch in range(chunks):
-            partial[ch] = _chunk_sum(terms, nw, n, ch)
+        _chunk_sums(terms, partial, nw, n, chunks)
         ti.loop_config(serialize=ti.static(serial_light()))
         for _ in range(1):
             if sums[2] > 0.0:
@@ -189,6 +183,14 @@ def _chunk_sum(terms: ti.template(), nw, n, ch):
 
 
 @ti.func
+def _chunk_sums(terms: ti.template(), partial: ti.template(), nw, n, chunks):
+    """partial[ch] = the sum of terms over chunk ch, for every chunk (one loop)."""
+    ti.loop_config(serialize=ti.static(serial_light()))
+    for ch in range(chunks):
+        partial[ch] = _chunk_sum(terms, nw, n, ch)
+
+
+@ti.func
 def _serial_sum(partial: ti.template(), chunks):
     s = Vec64(0.0, 0.0)
     for ch in range(chunks):
@@ -199,21 +201,8 @@ def _serial_sum(partial: ti.template(), chunks):
 @ti.kernel
 def finish_predictor(nw: ti.i32, n: ti.i32, dt: float, mat: Arr, pos: VecArr, vel: VecArr, x: VecArr,
                      acc: VecArr, stats: Arr):
-    """u* = x, r* = r + dt u*; acc becomes (u* - u^n)/dt for the acceleration limit; the largest
-    dt |u*| into stats (as integrate.predict)."""
-    stats[STAT_PREDICTED] = 0.0
-    ti.loop_config(serialize=ti.static(serial_light()))
-    for b in range(REDUCE_BLOCKS):
-        lo, hi = block_range(b, nw, n)
-        big = 0.0
-        for i in range(lo, hi):
-            if mat[i] >= 0:
-                u = x[i]
-                acc[i] = (u - vel[i]) / dt
-                vel[i] = u
-                pos[i] += dt * u
-                big = ti.max(big, u.norm())
-        ti.atomic_max(stats[STAT_PREDICTED], dt * big)
+    """u* = x, r* = r + dt u* (integrate.predict with the solved velocities)."""
+    integrate.predict(nw, n, dt, pos, vel, acc, mat, stats, x, True)
 
 
 class ImplicitViscosity:

@@ -30,9 +30,11 @@ def block_range(b, nw, n):
 
 
 @ti.func
-def predict(nw: ti.i32, n: ti.i32, dt: float, pos: Ref, vel: Ref, acc: Ref, mat: Ref, stats: Ref):
-    """u* = u + dt a, r* = r + dt u*; stats[STAT_PREDICTED] = the largest dt |u*| (for the
-    neighbour lists)."""
+def predict(nw: ti.i32, n: ti.i32, dt: float, pos: Ref, vel: Ref, acc: Ref, mat: Ref, stats: Ref, solved: Ref,
+            implicit: ti.template()):
+    """u* = u + dt a (explicit), or u* = ``solved`` (the implicit viscous solve, which then sets
+    acc = (u* - u^n)/dt for the acceleration limit); r* = r + dt u*; stats[STAT_PREDICTED] = the
+    largest dt |u*| (for the neighbour lists)."""
     stats[STAT_PREDICTED] = 0.0
     ti.loop_config(serialize=ti.static(serial_light()))
     for b in range(REDUCE_BLOCKS):
@@ -40,7 +42,12 @@ def predict(nw: ti.i32, n: ti.i32, dt: float, pos: Ref, vel: Ref, acc: Ref, mat:
         big = 0.0
         for i in range(lo, hi):
             if mat[i] >= 0:
-                u = vel[i] + dt * acc[i]
+                u = vel[i]
+                if ti.static(implicit):
+                    u = solved[i]
+                    acc[i] = (u - vel[i]) / dt
+                else:
+                    u += dt * acc[i]
                 vel[i] = u
                 pos[i] += dt * u
                 big = ti.max(big, u.norm())

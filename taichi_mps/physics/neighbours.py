@@ -15,6 +15,11 @@ every sum over neighbours runs in the same order whenever the list was built (a 
 same bits as an uninterrupted one in deterministic mode, given the same lists: checkpoints keep them,
 since a compiled loop may split a sum by list position) and reads memory forwards.
 
+Each pass writes out its own loop head (the list entry, the skip of a particle removed since the
+build, the separation): the same four lines in five places, kept so on purpose. Moving them into one
+function that marks a removed particle by a large distance instead of skipping it made the viscous
+pass 1.8-2 times slower (2.7 against 4.8-5.3 ms at 40k particles, kernel profiler, min of 200).
+
 Wall particles list only moving neighbours (the wall pressure extrapolation needs no others). A
 particle with more candidates than the list holds sets ``overflow``; the simulation then enlarges the
 lists and rebuilds (never silently drops a neighbour).

@@ -26,7 +26,7 @@ def predictor(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, cnt:
     P = step_params(pa, dt)
     viscosity.viscous_acceleration(g, P, nw, n, nbr, cnt, pos, vel, mat, rho, mu, wnear, wall_normal,
                                    wall_depth, lap_old, lap_new, acc)
-    integrate.predict(nw, ti.select(P.implicit, nw, n), P.dt, pos, vel, acc, mat, stats)
+    integrate.predict(nw, ti.select(P.implicit, nw, n), P.dt, pos, vel, acc, mat, stats, acc, False)
 
 
 @ti.kernel
