@@ -138,6 +138,10 @@ def test_restore_in_process_with_emitters_and_implicit_viscosity(ti_session, sim
         b.step()
         c.step()
     assert a.emitters.emitted > 0 and a.implicit.solves == 100
+    from taichi_mps.runner import _viscous_solver        # what run.json reports of the solve
+    report = _viscous_solver(a)
+    assert report["kind"] == "implicit" and report["solves"] == 100 and report["cg_iterations"] > 0
+    assert report["cg_iterations_per_step"] == pytest.approx(a.implicit.iterations / 100)
     ra, rb, rc = (s.state.moving_arrays() for s in (a, b, c))
     for key in ra:
         assert np.array_equal(ra[key], rb[key]) and np.array_equal(ra[key], rc[key]), key
