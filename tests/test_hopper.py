@@ -7,7 +7,7 @@ the outlet width D as W = C rho g^(1/2) D^(3/2) in 2-D; a liquid drains at W = C
 one (issue 8).
 
 Default suite: the scene (D = 3 cm, 6 particles across), sand, to 75 % discharged: constant
-rate and no wall crossing. Slow set: the full scene at D = 3, 4, 5 cm (Beverloo
+rate and no wall crossing. Slow set: D = 3, 4, 5 cm at 9, 12, 15 particles across (Beverloo
 exponent), the same hopper filled with a water-like liquid (rate ~ sqrt(h)), and the wall crossing
 test at two coarser spacings.
 """
@@ -84,21 +84,26 @@ def test_hopper_never_crosses_a_wall_coarser(ti_session, tmp_path, spacing):
     _assert_no_leak(r)
 
 
+# The Beverloo runs: 9, 12 and 15 particles across the outlets (3-4 minutes each on two cores). At
+# the scene's 5 mm (6-10 across) the numerical grain's empty annulus, about one spacing wide (W
+# follows (D - 0.9 l0)^1.5), steepens the fitted exponent to 1.72.
+BEVERLOO_SPACING = 0.01 / 3
+
+
 @pytest.fixture(scope="module")
 def beverloo_runs(tmp_path_factory, ti_session):
     runs = {}
     for d, end in ((0.03, 1.4), (0.04, 1.0), (0.05, 0.8)):
-        runs[d] = V.hopper_discharge(tmp_path_factory.mktemp(f"hopper{d}"), [f"scene.end_time={end}"],
+        runs[d] = V.hopper_discharge(tmp_path_factory.mktemp(f"hopper{d}"),
+                                     [f"scene.end_time={end}", f"scene.spacing={BEVERLOO_SPACING:.7g}"],
                                      outlet_width=d)
     return runs
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="measured W ~ D^1.72 at 6, 8, 10 particles across (32.77, 54.77, 78.63 kg/s/m), "
-                          "2026-12-13 (D^2.00 on 2026-12-12); it follows Beverloo's (D - k l0)^1.5 with "
-                          "k = 0.9 spacings: an empty annulus of about half a particle at each edge of "
-                          "the outlet, so D^1.5 within 0.15 needs more particles across", strict=True)
 def test_beverloo_exponent(beverloo_runs):
+    # passed 2026-12-13 at 9, 12, 15 across: W = 35.08, 55.68, 74.23 kg/s/m, W ~ D^1.47 (quarter
+    # ratios 1.05, 0.96, 0.90: the widest outlet's rate falls over the third quarter, near the bound)
     runs = list(beverloo_runs.values())
     for r in runs:
         _assert_constant_rate(r)
