@@ -20,6 +20,7 @@ another, the scalars alpha and beta pass between them through a small array, eac
 while the solve is still active (the stopping test is made on the device), and the host reads back the
 residual only between launches; a solve of a few thousand particles is otherwise bound by launches.
 """
+import numpy as np
 import taichi as ti
 
 from .grid import Arr, GridInfo, VecArr, grid_info, min_image
@@ -212,7 +213,9 @@ class ImplicitViscosity:
         vec = lambda: ti.Vector.ndarray(2, real, capacity)
         self.x, self.r, self.z, self.p, self.ap = vec(), vec(), vec(), vec(), vec()
         self.diag = ti.ndarray(real, capacity)
-        self.sums = ti.ndarray(ti.f64, 6)     # r.z, b.b/diag, active, iterations done, alpha, beta
+        # r.z, b.b/diag, active, iterations done, alpha, beta: a host array the kernels write into
+        # directly (as the step's stats), so reading the residual between launches costs no launch
+        self.sums = np.zeros(6, np.float64)
         self.terms = ti.Vector.ndarray(2, ti.f64, capacity)
         self.partial = ti.Vector.ndarray(2, ti.f64, capacity // SUM_CHUNK + 1)
         self.tolerance = tolerance
@@ -231,7 +234,7 @@ class ImplicitViscosity:
                 s.wall_depth)
         scratch = (self.terms, self.partial, self.sums)
         start_cg(*args, s.vel, s.acc, self.x, self.diag, self.r, self.z, self.p, *scratch)
-        sums = self.sums.to_numpy()
+        sums = self.sums
         rz, bb = float(sums[0]), float(sums[1])
         # converged when the residual has fallen by `tolerance` from its start (r0 = dt times the
         # forces), or to the round-off floor of the right-hand side
@@ -241,7 +244,6 @@ class ImplicitViscosity:
         while rz > goal and k < self.max_iterations:
             cg_iterations(*args, self.diag, self.x, self.r, self.z, self.p, self.ap, *scratch, goal,
                           self.max_iterations)
-            sums = self.sums.to_numpy()
             k = int(round(sums[3]))
             if sums[2] == 0.0:
                 break
