@@ -106,10 +106,10 @@ def test_rayleigh_taylor_runs_to_t5(ti_session, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 8: after 1e5 steps at l0 = 0.02 the largest speed is 4.9 % "
-                   "of sqrt(gH), the pressures drift by -0.6/-1.7/-4.1 % and the kinetic energy of the "
-                   "second half is 10x the first: the hyperviscosity's wall treatment feeds a sloshing "
-                   "mode, then a circulation (docs/method.md)")
+@pytest.mark.xfail(strict=True, reason="issue 8: after 1e5 steps at l0 = 0.02 the largest speed is 0.27 % "
+                   "of sqrt(gH) and the kinetic energy of the second half stays below the first, but the "
+                   "shallowest pressure probe drifts by -2.3 % (the others +0.1/-0.0 %) as the square "
+                   "start lattice repacks towards hexagonal (docs/method.md)")
 def test_hydrostatic_long_run_has_no_drift_or_energy_growth(ti_session, tmp_path):
     """A tank at rest over 10^5 steps (issue 8): the pressures do not drift by more than 2 % of
     rho g h from their values after the first second, the largest speed stays below 2 % of sqrt(g H),
