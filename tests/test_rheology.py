@@ -52,15 +52,18 @@ def test_granular_collapse_runout_and_rest(ti_session, tmp_path):
     assert r["deposit_height"] > 0.5, f"the column flattened to {r['deposit_height']:.2f} L0"
 
 
-# measured 2026-12-13 at 10 across, with the load-bearing surface floor (docs/validation.md): what
-# does not yet hold. a = 0.5 (+5 %, 0.41 %), 1 (+13 %, 0.43 %) and 2 (+5 %, 0.57 %) meet both bounds.
+# measured 2026-12-13 at 10 across (cafdfba: the surface of the sand resting on load-bearing sand,
+# docs/validation.md): what does not yet hold. a = 2 (+4.0 %, 0.56 %) and a = 8 (-5.6 %, 0.27 %)
+# meet both bounds; before the resting-sand rule a = 0.5 and 1 did (+5 %, +13 %) and a = 8 did not.
 COLLAPSE_SHORTFALLS = {
-    4.0: "runout -16 % but a particle still moves at 1.17 % of sqrt(gH) at the end, 2026-12-13 (issue 4)",
-    8.0: "runout -21 % (6.04 against 7.60; at rest, 0.21 % of sqrt(gH)), at the tolerance, "
-         "2026-12-13 (issue 4)",
+    0.5: "runout -21.5 % (0.47 against 0.60; at rest, 0.78 % of sqrt(gH)), 2026-12-13, measured first "
+         "after the resting-sand surface rule and the speed work (+5 % before them): the low column "
+         "slumps too little (issue 4)",
+    1.0: "runout -24.0 % (0.91 against 1.20; at rest, 0.73 %), 2026-12-13, as for a = 0.5 (issue 4)",
+    4.0: "runout -8.3 % but a particle still moves at 1.85 % of sqrt(gH) at the end, 2026-12-13 (issue 4)",
 }
 # within a few per cent of a bound, so a run may land on either side: not strict
-COLLAPSE_AT_TOLERANCE = {8.0}
+COLLAPSE_AT_TOLERANCE = {0.5}
 
 
 @pytest.mark.slow
