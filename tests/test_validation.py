@@ -32,7 +32,7 @@ def test_stratified_light_over_heavy(ti_session, tmp_path):
     assert r["interface_spread"] < r["spacing"], "the interface did not stay flat"
 
 
-# The surge runs ahead of Martin & Moyce's front by 9-17 % at 20 particles across (their gate was
+# The surge runs ahead of Martin & Moyce's front by 6-15 % at 20 particles across (their gate was
 # lifted, not removed, and the experiment lags); the target of the solver issue is 10 %. This test
 # holds the present accuracy (20 %) so that a regression fails; docs/validation.md reports the errors.
 DAM_BREAK_TOLERANCE = 0.20
@@ -106,10 +106,6 @@ def test_rayleigh_taylor_runs_to_t5(ti_session, tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 8: after 1e5 steps at l0 = 0.02 the largest speed is 4.9 % "
-                   "of sqrt(gH), the pressures drift by -0.6/-1.7/-4.1 % and the kinetic energy of the "
-                   "second half is 10x the first: the hyperviscosity's wall treatment feeds a sloshing "
-                   "mode, then a circulation (docs/method.md)")
 def test_hydrostatic_long_run_has_no_drift_or_energy_growth(ti_session, tmp_path):
     """A tank at rest over 10^5 steps (issue 8): the pressures do not drift by more than 2 % of
     rho g h from their values after the first second, the largest speed stays below 2 % of sqrt(g H),

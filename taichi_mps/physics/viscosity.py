@@ -12,6 +12,15 @@ at rest slowly fills with particle-scale velocity noise. The predictor therefore
 hyperviscosity -nu4 lap(lap u), nu4 = alpha4 c0 l0^3, with lap(u) taken from the previous step
 (double-buffered): it damps a disturbance of wavelength 4 l0 at about 15 alpha4 c0/l0 but vanishes
 for uniform, linear and quadratic velocity fields, so shear and Poiseuille flows feel nothing of it.
+Its outer Laplacian leaves the walls out. In its inner Laplacian (no-slip walls) a wall particle j
+takes the mean of two velocities that are both exact for a linear profile vanishing at the face: the
+Morris mirror -(s_j/d_i) u_i and the particle's own linear extrapolation u_i + G_i r_ij, with G_i the
+corrected velocity gradient of its fluid neighbours (sum du r^T w times the inverse of sum r r^T w).
+The mirror alone sees a particle slipping along a wall as a Laplacian -(beta_j) u_i, beta_j = 1 + s_j/d_i
+up to 13, so it both drags wall rows (a dam-break column holds to the back wall) and, because inner and
+outer operators differ, can feed a flow slipping along the wall; the extrapolation alone sees no slip
+and no longer damps the tank's sloshing and circulation along the walls (measured, docs/method.md).
+The mean halves the slip response: HYPER_WALL_EXTRAPOLATION is the extrapolation's share.
 """
 import taichi as ti
 
@@ -21,6 +30,8 @@ from .params import DIM, StepParams
 
 MIN_FACE_DISTANCE = 0.25   # of l0: the no-slip extrapolation never divides by less
 FACE_PATCH = 0.55          # of l0: half the face a wall particle stands for (its neighbours are l0 apart)
+HYPER_WALL_EXTRAPOLATION = 0.5   # share of the linear extrapolation in the hyperviscosity's wall velocity
+WELL_POSED = 0.1           # det(sum r r^T w) / (tr/2)^2 below this: no gradient (too one-sided a neighbourhood)
 
 
 @ti.func
@@ -79,6 +90,9 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr:
         li = lap_old[i]
         inv_di = 1.0 / di
         bw = 0.0
+        bvec = ti.math.vec2(0.0, 0.0)              # sum over walls of r_ij w_ij
+        S = ti.math.mat2(0.0)                      # sum over fluid of (u_j - u_i) r_ij^T w_ij
+        M = ti.math.mat2(0.0)                      # sum over fluid of r_ij r_ij^T w_ij
         for m in range(cnt[i]):
             j = nbr[i * P.list_cap + m]
             if mat[j] < 0:
@@ -89,15 +103,23 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr:
                 w = weight(ti.sqrt(r2), P.re_l)
                 if j < nw:
                     bw += (1.0 + wall_depth[j] * inv_di) * w      # beta_j w_j
+                    bvec += d * w
                 else:
                     du = vel[j] - ui
+                    S += du.outer_product(d) * w
+                    M += d.outer_product(d) * w
                     lap += harmonic_mean(mui, mu[j]) * du * w
                     plain += du * w
                     hyper += (lap_old[j] - li) * w
         if P.no_slip:
             # the walls' mirrored velocities -beta_j u_i, summed once (u_i is common to them)
             lap -= mui * bw * ui
-            plain -= bw * ui
+            # the hyperviscosity's wall velocity: the mirror's and the extrapolation's mean
+            share = HYPER_WALL_EXTRAPOLATION
+            plain -= (1.0 - share) * bw * ui
+            tr = M.trace()
+            if M.determinant() > WELL_POSED * 0.25 * tr * tr:
+                plain += share * (S @ M.inverse() @ bvec)      # sum over walls of (G_i r_ij) w_ij
         lap_new[i] = coef * plain
         visc = coef * lap / rho[i]
         if P.implicit:
