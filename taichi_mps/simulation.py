@@ -103,6 +103,7 @@ class Simulation:
         return dict(l0=self.l0, re_n=self.re_n, re_l=self.re_l, n0=self.n0, n0_lap=self.n0_lap,
                     lam=self.lam, c0=self.c0, gamma=GAMMA, bulk=c["bulk_viscosity"],
                     hyper=c["hyperviscosity"] * self.c0 * self.l0 ** 3,
+                    hyper_granular=c["granular_hyperviscosity"] * self.c0 * self.l0 ** 3,
                     coll_dist=c["collision_distance"] * self.l0, restitution=c["restitution"],
                     gravity=tuple(self.gravity), no_slip=int(c["wall_slip"] == "no-slip"),
                     implicit=int(self.implicit is not None),
@@ -135,8 +136,8 @@ class Simulation:
             self.build_lists()
         mark("neighbour search")
         L, A = self.lists, self.step_array
-        step.predictor(g.info, A, dt, nw, n, L.nbr, L.cnt, s.pos, s.vel, s.mat, s.rho, s.mu, s.wnear,
-                       s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc, s.stats)
+        step.predictor(g.info, A, dt, nw, n, L.nbr, L.cnt, s.pos, s.vel, s.mat, s.mat_kind, s.rho, s.mu,
+                       s.wnear, s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc, s.stats)
         s.lap, s.lap_next = s.lap_next, s.lap
         if self.implicit is not None:
             mark("viscosity and rheology")

@@ -20,12 +20,12 @@ from .params import step_params
 
 @ti.kernel
 def predictor(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, cnt: Arr, pos: VecArr,
-              vel: VecArr, mat: Arr, rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr,
+              vel: VecArr, mat: Arr, mat_kind: Arr, rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr,
               wall_depth: Arr, lap_old: VecArr, lap_new: VecArr, acc: VecArr, stats: Arr):
     g = grid_info(ga)
     P = step_params(pa, dt)
-    viscosity.viscous_acceleration(g, P, nw, n, nbr, cnt, pos, vel, mat, rho, mu, wnear, wall_normal,
-                                   wall_depth, lap_old, lap_new, acc)
+    viscosity.viscous_acceleration(g, P, nw, n, nbr, cnt, pos, vel, mat, mat_kind, rho, mu, wnear,
+                                   wall_normal, wall_depth, lap_old, lap_new, acc)
     integrate.predict(nw, ti.select(P.implicit, nw, n), P.dt, pos, vel, acc, mat, stats, acc, False)
 
 

@@ -27,6 +27,7 @@ import taichi as ti
 from .grid import GridInfo, Ref, min_image
 from .kernel import weight
 from .params import DIM, StepParams
+from .rheology import BINGHAM
 
 MIN_FACE_DISTANCE = 0.25   # of l0: the no-slip extrapolation never divides by less
 FACE_PATCH = 0.55          # of l0: half the face a wall particle stands for (its neighbours are l0 apart)
@@ -73,7 +74,7 @@ def face_distance(g: GridInfo, P: StepParams, i, pos: ti.template(), wnear: ti.t
 
 @ti.func
 def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref, cnt: Ref, pos: Ref,
-                         vel: Ref, mat: Ref, rho: Ref, mu: Ref, wnear: Ref, wall_normal: Ref, wall_depth: Ref,
+                         vel: Ref, mat: Ref, mat_kind: Ref, rho: Ref, mu: Ref, wnear: Ref, wall_normal: Ref, wall_depth: Ref,
                          lap_old: Ref, lap_new: Ref, acc: Ref):
     re2 = P.re_l * P.re_l
     coef = 2.0 * DIM / (P.lam * P.n0_lap)
@@ -124,4 +125,5 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr:
         visc = coef * lap / rho[i]
         if P.implicit:
             visc = ti.math.vec2(0.0, 0.0)          # solved for in implicit_viscosity.py
-        acc[i] = visc - P.hyper * coef * hyper + P.gravity
+        nu4 = ti.select(mat_kind[mat[i]] == BINGHAM, P.hyper_granular, P.hyper)
+        acc[i] = visc - nu4 * coef * hyper + P.gravity

@@ -120,6 +120,8 @@ SOLVER = Table("solver", "Numerical method settings; every key has a validated d
                           "(vanishes in shear and on a lattice at rest).", default=0.35, min=0.0, max=5.0),
     "hyperviscosity": Key("float", "Noise damping alpha4: -alpha4 c0 l0^3 lap(lap u) (vanishes for "
                           "linear and quadratic flows).", default=0.08, min=0.0, max=0.5),
+    "granular_hyperviscosity": Key("float", "alpha4 of Bingham (granular) materials; the key above "
+                                   "sets it for Newtonian ones.", default=0.02, min=0.0, max=0.5),
     "collision_distance": Key("float", "Pairwise collision distance / l0 (0 disables).", default=0.5,
                               min=0.0, max=0.95),
     "restitution": Key("float", "Coefficient of restitution of the pairwise collision.", default=0.2,
