@@ -21,6 +21,9 @@ up to 13, so it both drags wall rows (a dam-break column holds to the back wall)
 outer operators differ, can feed a flow slipping along the wall; the extrapolation alone sees no slip
 and no longer damps the tank's sloshing and circulation along the walls (measured, docs/method.md).
 The mean halves the slip response: HYPER_WALL_EXTRAPOLATION is the extrapolation's share.
+alpha4 depends on particle i's rheology: solver.hyperviscosity for Newtonian fluids (0.08, which the
+tank at rest needs), solver.granular_hyperviscosity for Bingham sand (0.02: at 0.08 it holds a sand
+jet back in the air, shortens a granular collapse's runout and keeps an underwater pile moving).
 """
 import taichi as ti
 
