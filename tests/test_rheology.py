@@ -52,18 +52,17 @@ def test_granular_collapse_runout_and_rest(ti_session, tmp_path):
     assert r["deposit_height"] > 0.5, f"the column flattened to {r['deposit_height']:.2f} L0"
 
 
-# measured 2026-12-13 at 10 across (cafdfba: the surface of the sand resting on load-bearing sand,
-# docs/validation.md): what does not yet hold. a = 2 (+4.0 %, 0.56 %) and a = 8 (-5.6 %, 0.27 %)
-# meet both bounds; before the resting-sand rule a = 0.5 and 1 did (+5 %, +13 %) and a = 8 did not.
+# measured 2026-12-13 at 10 across with the dissipation of issue 8 (alpha4 0.08 for water, 0.02 for
+# sand, bulk viscosity 0.35; docs/method.md): what does not yet hold. a = 0.5, 2 (+8.3 %, 0.79 %) and
+# 8 (-13.4 %, 0.73 %) meet both bounds.
 COLLAPSE_SHORTFALLS = {
-    0.5: "runout -21.5 % (0.47 against 0.60; at rest, 0.78 % of sqrt(gH)), 2026-12-13, measured first "
-         "after the resting-sand surface rule and the speed work (+5 % before them): the low column "
-         "slumps too little (issue 4)",
-    1.0: "runout -24.0 % (0.91 against 1.20; at rest, 0.73 %), 2026-12-13, as for a = 0.5 (issue 4)",
-    4.0: "runout -8.3 % but a particle still moves at 1.85 % of sqrt(gH) at the end, 2026-12-13 (issue 4)",
+    1.0: "runout -19.2 % and a particle still moving at 1.33 % of sqrt(gH) at the end, 2026-12-13 "
+         "(-24.0 % and 0.73 % before the dissipation change of issue 8) (issue 4)",
+    4.0: "runout -5.2 % but a particle still moves at 4.6 % of sqrt(gH) at the end, 2026-12-13 "
+         "(1.85 % before the dissipation change) (issue 4)",
 }
 # within a few per cent of a bound, so a run may land on either side: not strict
-COLLAPSE_AT_TOLERANCE = {0.5}
+COLLAPSE_AT_TOLERANCE = set()
 
 
 @pytest.mark.slow

@@ -95,8 +95,6 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr:
         inv_di = 1.0 / di
         bw = 0.0
         bvec = ti.math.vec2(0.0, 0.0)              # sum over walls of r_ij w_ij
-        S = ti.math.mat2(0.0)                      # sum over fluid of (u_j - u_i) r_ij^T w_ij
-        M = ti.math.mat2(0.0)                      # sum over fluid of r_ij r_ij^T w_ij
         for m in range(cnt[i]):
             j = nbr[i * P.list_cap + m]
             if mat[j] < 0:
@@ -110,8 +108,6 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr:
                     bvec += d * w
                 else:
                     du = vel[j] - ui
-                    S += du.outer_product(d) * w
-                    M += d.outer_product(d) * w
                     lap += harmonic_mean(mui, mu[j]) * du * w
                     plain += du * w
                     hyper += (lap_old[j] - li) * w
@@ -121,9 +117,24 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr:
             # the hyperviscosity's wall velocity: the mirror's and the extrapolation's mean
             share = HYPER_WALL_EXTRAPOLATION
             plain -= (1.0 - share) * bw * ui
-            tr = M.trace()
-            if M.determinant() > WELL_POSED * 0.25 * tr * tr:
-                plain += share * (S @ M.inverse() @ bvec)      # sum over walls of (G_i r_ij) w_ij
+            if bw > 0.0:
+                # the extrapolation needs the particle's velocity gradient: a second pass over the
+                # list, made only beside a wall (the sums of the first pass stay as light as before)
+                S = ti.math.mat2(0.0)              # sum over fluid of (u_j - u_i) r_ij^T w_ij
+                M = ti.math.mat2(0.0)              # sum over fluid of r_ij r_ij^T w_ij
+                for m in range(cnt[i]):
+                    j = nbr[i * P.list_cap + m]
+                    if j < nw or mat[j] < 0:
+                        continue
+                    d = min_image(g, pos[j] - xi)
+                    r2 = d.dot(d)
+                    if r2 < re2:
+                        w = weight(ti.sqrt(r2), P.re_l)
+                        S += (vel[j] - ui).outer_product(d) * w
+                        M += d.outer_product(d) * w
+                tr = M.trace()
+                if M.determinant() > WELL_POSED * 0.25 * tr * tr:
+                    plain += share * (S @ M.inverse() @ bvec)      # sum over walls of (G_i r_ij) w_ij
         lap_new[i] = coef * plain
         visc = coef * lap / rho[i]
         if P.implicit:
