@@ -123,3 +123,14 @@ def test_bad_speed_tables_are_one_line_errors(write_scene, table, reason):
     path = write_scene(SCENE.replace("speed = 0.5", f"speed = {table}"))
     line = one_line_error(run_cli("check", path))
     assert line.startswith(f"error: {path}: emitters.0.speed: {reason}"), line
+
+
+def test_the_bundled_underwater_pile_pours_sand(simulation):
+    """scenes/sand_pile_underwater.toml: its inlet lies above the water (an inlet under the surface
+    waits for the water to clear its strip, and never emits): rows arrive from the first instants."""
+    from taichi_mps.validation import SCENES
+    sim = simulation((SCENES / "sand_pile_underwater.toml").read_text(), ["scene.spacing=0.01"])
+    sim.refresh()
+    while sim.time < 0.15:
+        sim.step()
+    assert sim.emitters.emitted >= 2 * round(0.04 / 0.01)      # a row every l0 / speed = 0.1 s

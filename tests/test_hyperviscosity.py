@@ -1,0 +1,51 @@
+"""The wall treatment of the hyperviscosity's inner Laplacian (physics/viscosity.py): a wall particle
+takes the mean of the no-slip mirror and the particle's linear extrapolation. Both are exact for a
+linear profile that vanishes at the wall face, so there the inner Laplacian vanishes; a uniform slip
+along the wall, which the mirror alone sees in full (as the physical viscous term does), is seen by
+half."""
+import numpy as np
+import pytest
+
+
+def _inner_laplacian(ti_session, velocity):
+    """(positions, the inner Laplacian of the hyperviscosity, the viscous acceleration) of the
+    Poiseuille channel (walls at y = 0 and 0.02 m, l0 = 1 mm) for the velocity field given."""
+    from taichi_mps.physics import step
+    from taichi_mps.scene.build import build_particles
+    from taichi_mps.scene.load import load_scene
+    from taichi_mps.simulation import Simulation
+    from taichi_mps.validation import SCENES
+    scene = load_scene(SCENES / "poiseuille.toml", ["scene.gravity=[0.0, 0.0]"])
+    sim = Simulation(scene, build_particles(scene))
+    assert sim.implicit is None
+    s, g = sim.state, sim.grid
+    sim.refresh()
+    n, nw = s.n, s.n_wall
+    vel = s.vel.to_numpy()
+    pos = s.pos.to_numpy()
+    vel[nw:n] = velocity(pos[nw:n])
+    s.vel.from_numpy(vel)
+    L, A = sim.lists, sim.step_array
+    step.predictor(g.info, A, 0.0, nw, n, L.nbr, L.cnt, s.pos, s.vel, s.mat, s.mat_kind, s.rho, s.mu,
+                   s.wnear, s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc, s.stats)
+    return pos[nw:n], s.lap_next.to_numpy()[nw:n], s.acc.to_numpy()[nw:n], sim
+
+
+def test_linear_profile_vanishing_at_the_face_has_no_inner_laplacian(ti_session):
+    gamma = 10.0                                          # u = gamma y: zero at the bottom face
+    pos, lap, _, sim = _inner_laplacian(ti_session, lambda p: np.stack([gamma * p[:, 1], 0 * p[:, 1]], 1))
+    near = pos[:, 1] < 3 * sim.l0                         # rows that see the bottom wall
+    assert near.sum() >= 40
+    scale = gamma / sim.l0                                # the size of a first-order error
+    assert np.abs(lap[near]).max() < 0.05 * scale, np.abs(lap[near]).max() / scale
+
+
+def test_uniform_slip_is_seen_by_half_the_mirror(ti_session):
+    slip = 0.01
+    pos, lap, acc, sim = _inner_laplacian(ti_session, lambda p: np.stack([slip + 0 * p[:, 0], 0 * p[:, 0]], 1))
+    nu = 0.1 / 1000.0                                     # the scene's kinematic viscosity
+    mirror = acc[:, 0] / nu                               # the viscous term's Laplacian: the full mirror
+    beside = np.abs(mirror) > 1e-3 * slip / sim.l0 ** 2   # particles with walls in their support
+    assert beside.sum() >= 40
+    assert lap[:, 0] == pytest.approx(0.5 * mirror, rel=1e-3, abs=1e-4 * slip / sim.l0 ** 2)
+    assert np.abs(lap[:, 1]).max() < 1e-4 * slip / sim.l0 ** 2
