@@ -186,7 +186,8 @@ def main():
         "not a lack of resolution. Nor is it the solver's dissipation or step: with the bulk "
         "viscosity at 0.25 or 1 (default 0.5), the hyperviscosity at 0.01 or 0.04 (0.02), the step at "
         "courant 0.1 (0.2), the support at 2.1 l0 (3.1) or the restitution at 0.5 (0.2), the front at "
-        "T = 1.2 stays 15 to 18 % ahead (2026-12-13). This item of the solver issue is open. The right panel is the "
+        "T = 1.2 stays 15 to 18 % ahead (2026-12-13, with the dissipation defaults before issue 8's "
+        "change). This item of the solver issue is open. The right panel is the "
         "residual water height at the back wall.\n\n"
         f"![Dam break]({img})\n\n| series | T | Z experiment | Z simulated | error |\n|---|---|---|---|---|\n"
         f"{rows}\n")
