@@ -1,6 +1,6 @@
 """Hopper discharge figure and numbers for docs/validation.md ("## Hopper discharge"): runs
 taichi_mps.validation.hopper_discharge for sand at D = 3, 4, 5 cm and for the water-like liquid at
-D = 3 cm, writes docs/figures/hopper_discharge.png and prints the table rows.
+D = 3 cm (12 particles across, validation.HOPPER_LIQUID_RESOLVED), writes docs/figures/hopper_discharge.png and prints the table rows.
 
     python docs/make_hopper_figure.py        (about 20 minutes on two cores; needs matplotlib)
 """
@@ -75,7 +75,7 @@ def main():
     out = Path(tempfile.mkdtemp(prefix="hopper-"))
     sand = [V.hopper_discharge(out / f"sand{d}", [f"scene.end_time={end}"], outlet_width=d)
             for d, end in WIDTHS]
-    liquid = V.hopper_discharge(out / "liquid", [], liquid=True)
+    liquid = V.hopper_discharge(out / "liquid", list(V.HOPPER_LIQUID_RESOLVED), liquid=True)
     plot(sand, liquid, FIG / "hopper_discharge.png")
     print(rows(sand, liquid))
 

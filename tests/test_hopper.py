@@ -116,15 +116,19 @@ def test_beverloo_exponent(beverloo_runs):
 
 @pytest.mark.slow
 def test_liquid_rate_falls_like_sqrt_h(ti_session, tmp_path, beverloo_runs):
-    # passed 2026-12-13: W ~ h^0.37, 3rd/2nd quarter 0.860 against sqrt(h3/h2) = 0.856, Cd 0.92
-    # (a strict xfail before, at h^0.30 and 0.934, measured before the wall-end change 56a3a7b)
-    r = V.hopper_discharge(tmp_path, [], liquid=True)
+    # 12 particles across the slot (HOPPER_LIQUID_RESOLVED), rate and windows from its peak, the end
+    # of the start-up, to 80 % discharged (hopper_discharge). Measured 2026-12-13 (f32): h^0.587,
+    # 3rd/2nd 0.816 against sqrt(h3/h2) = 0.853 (-4.3 %), Cd 0.975, peak at 39 % discharged; with the
+    # viscous term in the pressure-gradient pass h^0.576, -4.2 %. At the scene's 6 across the same
+    # measure scattered over h^0.25-0.44 with the hyperviscosity (0.02-0.08), so it tested noise there
+    r = V.hopper_discharge(tmp_path, list(V.HOPPER_LIQUID_RESOLVED), liquid=True)
     _assert_no_leak(r)
     n = r["level_exponent"]
     assert abs(n - 0.5) < LIQUID_EXPONENT, f"liquid rate ~ h^{n:.3f}, expected h^0.5 within {LIQUID_EXPONENT}"
     # the quarter ratio follows sqrt(h) (Torricelli) and differs from the sand's 1
     assert abs(r["quarter_ratio"] / r["torricelli_ratio"] - 1.0) < 0.05, (
-        f"liquid rate 3rd/2nd quarter {r['quarter_ratio']:.3f}, sqrt(h3/h2) = {r['torricelli_ratio']:.3f}")
+        f"liquid rate over the windows {r['windows']}: later / earlier {r['quarter_ratio']:.3f}, "
+        f"sqrt(h3/h2) = {r['torricelli_ratio']:.3f}")
     sand = beverloo_runs[0.03]
     assert r["quarter_ratio"] < sand["quarter_ratio"] - 0.05
     assert math.isfinite(r["discharge_coefficient"]) and 0.3 < r["discharge_coefficient"] < 1.0
