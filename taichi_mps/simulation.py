@@ -85,6 +85,10 @@ class Simulation:
         self.implicit = None
         if self._viscosity_is_implicit():
             self.implicit = ImplicitViscosity(self.capacity, self.state.real)
+        # the viscous term in the pressure-gradient pass (pressure.py), two neighbour passes a step
+        # instead of three: for an explicit viscous term of viscosities that stay put (the pass reads
+        # its neighbours' mu, which the yield stress would rewrite in that same pass) on one support
+        self.fused = self.implicit is None and not self.has_sand and self.re_n == self.re_l
         self.phase_seconds = {}
         self.refresh()
 
@@ -138,8 +142,9 @@ class Simulation:
         mark("neighbour search")
         L, A = self.lists, self.step_array
         step.predictor(g.info, A, dt, nw, n, L.nbr, L.first, s.pos, s.vel, s.mat, s.mat_kind, s.mat_rho, s.mu,
-                       s.wnear, s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc, s.stats)
-        s.lap, s.lap_next = s.lap_next, s.lap
+                       s.wnear, s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc, s.stats, self.fused)
+        if not self.fused:
+            s.lap, s.lap_next = s.lap_next, s.lap
         if self.implicit is not None:
             mark("viscosity and rheology")
             self.implicit.solve(g, L, A, s, dt)
@@ -157,7 +162,10 @@ class Simulation:
                                        self.sand_top)
         step.corrector(g.info, A, dt, nw, n, L.nbr, L.first, s.pos, s.vel, s.acc, s.mat, s.mat_rho, s.p, s.q,
                        s.dvel, s.mu, s.mat_kind, s.mat_mu, s.mat_coh, s.mat_tan, s.mat_cap, self.water_top,
-                       s.wnear, s.wall_normal, s.wall_depth, self.sand_top, s.stats)
+                       s.wnear, s.wall_normal, s.wall_depth, self.sand_top, s.stats, s.lap, s.lap_next,
+                       self.fused)
+        if self.fused:
+            s.lap, s.lap_next = s.lap_next, s.lap
         st = s.stats
         mark("pressure gradient and integration")
         elapsed = time.perf_counter() - t0

@@ -4,6 +4,8 @@ Per step (simulation.py keeps the order):
   predictor   u* = u^n + dt (viscous + gravity),   r* = r^n + dt u*
   pressure    n*, p^{n+1} at r* (eq 3-4)
   corrector   u^{n+1} = u* + u',   r^{n+1} = r* + dt u'   with u' = -dt grad p / rho (eq 5-6)
+(with an explicit viscous term and no yield stress the predictor takes gravity alone, and u' adds
+dt times the viscous term at r*, u*: Simulation.fused, docs/method.md)
 The corrector also keeps every particle at least `clearance` in front of the nearest wall face (it
 can never cross one), wraps x-periodic domains, removes particles leaving the domain (material -1,
 parked FAR above it, where no neighbour list still holding them can see them), and reduces the

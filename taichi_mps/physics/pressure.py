@@ -29,7 +29,7 @@ from .mps import gradient_term
 from .params import DIM, StepParams
 from .pore_pressure import buoyant_density, overburden_floor, pore_pressure
 from .rheology import BINGHAM, apparent_viscosity
-from .viscosity import face_distance
+from .viscosity import face_distance, harmonic_mean, viscous_finish
 
 
 @ti.func
@@ -95,7 +95,8 @@ def wall_pressure(g: GridInfo, P: StepParams, nw: ti.i32, nbr: Ref, first: Ref, 
 def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref, first: Ref, pos: Ref,
                         vel: Ref, mat: Ref, mat_rho: Ref, p: Ref, q: Ref, dvel: Ref, mu: Ref, mat_kind: Ref,
                         mat_mu: Ref, mat_coh: Ref, mat_tan: Ref, mat_cap: Ref, top: Ref, wnear: Ref,
-                        wall_normal: Ref, wall_depth: Ref, stop: Ref):
+                        wall_normal: Ref, wall_depth: Ref, stop: Ref, lap_old: Ref, lap_new: Ref,
+                        fused: ti.template()):
     re2 = P.re_n * P.re_n
     cd2 = P.coll_dist * P.coll_dist
     for i in range(nw, n):
@@ -114,6 +115,13 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
         wsum = 1.0
         bingham = P.yield_stress and mat_kind[mat[i]] == BINGHAM
         inv_di = 1.0 / face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
+        mui = mu[i]
+        li = lap_old[i]
+        lap = ti.math.vec2(0.0, 0.0)       # the fused viscous sums (viscosity.viscous_finish)
+        plain = ti.math.vec2(0.0, 0.0)
+        hyper = ti.math.vec2(0.0, 0.0)
+        bw = 0.0
+        bvec = ti.math.vec2(0.0, 0.0)
         for m in range(first[i], first[i + 1]):
             j = nbr[m]
             d = min_image(g, pos[j] - xi)
@@ -121,6 +129,15 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
             if r2 < re2 and r2 > 0.0:
                 w = weight(ti.sqrt(r2), P.re_n)
                 e = gradient_term(d, r2, w)
+                if ti.static(fused):                # re_l = re_n (Simulation.fused)
+                    if j < nw:
+                        bw += (1.0 + wall_depth[j] * inv_di) * w
+                        bvec += d * w
+                    else:
+                        dv = vel[j] - ui
+                        lap += harmonic_mean(mui, mu[j]) * dv * w
+                        plain += dv * w
+                        hyper += (lap_old[j] - li) * w
                 if bingham and (j < nw or mat_kind[mat[j]] == BINGHAM):
                     # the skeleton's own strain rate and pressure: the pore water flowing past the
                     # grains neither shears them nor carries their load
@@ -144,6 +161,9 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
                         coll += (1.0 + P.restitution) * share * vn * d / r
         grad = DIM / P.n0 * (a - phat * b + gq)
         dvel[i] = -P.dt * grad / mat_rho[mat[i]] + coll
+        if ti.static(fused):
+            dvel[i] += P.dt * viscous_finish(g, P, i, nw, nbr, first, pos, vel, mat, mat_kind, mat_rho, xi, ui,
+                                             mui, bw, bvec, lap, plain, hyper, lap_new)
         m = mat[i]
         if bingham:
             # the yield stress on the kernel-averaged effective pressure: WC-MPS pressure scatters

@@ -4,10 +4,12 @@ arguments are checked and passed one by one), so the step makes four launches, n
 of one kernel run one after another, each over all particles, exactly as separate kernels would.
 
 1. `predictor`: the viscous and gravity acceleration (viscosity.py), then u* = u + dt a, r* = r + dt u*
-   unless the viscous term is implicit (implicit_viscosity.py then does the predictor).
+   unless the viscous term is implicit (implicit_viscosity.py then does the predictor). With ``fused``
+   (Simulation.fused: explicit viscosity, no yield stress) gravity alone: the viscous term comes in 3.
 2. `number_density_and_pressure`: n*, p and q of the moving particles, then the walls' pressure
    (pressure.py).
-3. `corrector`: the pressure-gradient correction, the yield viscosity of the next step (pressure.py),
+3. `corrector`: the pressure-gradient correction (with ``fused``, plus dt times the viscous term at r*
+   and u*), the yield viscosity of the next step (pressure.py),
    then u^{n+1} = u* + u', r^{n+1} = r* + dt u', the wall guard and the step's reductions
    (integrate.py).
 """
@@ -21,11 +23,15 @@ from .params import step_params
 @ti.kernel
 def predictor(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first: Arr, pos: VecArr,
               vel: VecArr, mat: Arr, mat_kind: Arr, mat_rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr,
-              wall_depth: Arr, lap_old: VecArr, lap_new: VecArr, acc: VecArr, stats: Arr):
+              wall_depth: Arr, lap_old: VecArr, lap_new: VecArr, acc: VecArr, stats: Arr, fused: ti.template()):
     g = grid_info(ga)
     P = step_params(pa, dt)
-    viscosity.viscous_acceleration(g, P, nw, n, nbr, first, pos, vel, mat, mat_kind, mat_rho, mu, wnear,
-                                   wall_normal, wall_depth, lap_old, lap_new, acc)
+    if ti.static(fused):
+        for i in range(nw, n):
+            acc[i] = P.gravity              # the viscous term comes with the pressure gradient
+    else:
+        viscosity.viscous_acceleration(g, P, nw, n, nbr, first, pos, vel, mat, mat_kind, mat_rho, mu, wnear,
+                                       wall_normal, wall_depth, lap_old, lap_new, acc)
     integrate.predict(nw, ti.select(P.implicit, nw, n), P.dt, pos, vel, acc, mat, stats, acc, False)
 
 
@@ -43,10 +49,11 @@ def number_density_and_pressure(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i
 def corrector(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first: Arr, pos: VecArr,
               vel: VecArr, acc: VecArr, mat: Arr, mat_rho: Arr, p: Arr, q: Arr, dvel: VecArr, mu: Arr,
               mat_kind: Arr, mat_mu: Arr, mat_coh: Arr, mat_tan: Arr, mat_cap: Arr, water_top: Arr,
-              wnear: Arr, wall_normal: VecArr, wall_depth: Arr, sand_top: Arr, stats: Arr):
+              wnear: Arr, wall_normal: VecArr, wall_depth: Arr, sand_top: Arr, stats: Arr, lap_old: VecArr,
+              lap_new: VecArr, fused: ti.template()):
     g = grid_info(ga)
     P = step_params(pa, dt)
     pressure.pressure_correction(g, P, nw, n, nbr, first, pos, vel, mat, mat_rho, p, q, dvel, mu, mat_kind,
                                  mat_mu, mat_coh, mat_tan, mat_cap, water_top, wnear, wall_normal,
-                                 wall_depth, sand_top)
+                                 wall_depth, sand_top, lap_old, lap_new, fused)
     integrate.correct(g, P, nw, n, pos, vel, acc, dvel, mat, wnear, wall_normal, wall_depth, stats)

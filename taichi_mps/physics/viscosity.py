@@ -1,6 +1,8 @@
-"""The viscous term of the predictor: (1/rho_i) div(mu grad u) by the MPS Laplacian (eq 7) with the
-harmonic mean mu_ij = 2 mu_i mu_j / (mu_i + mu_j) of the two viscosities (eq 8), the multiphase force
-at a viscosity jump.
+"""The viscous term: (1/rho_i) div(mu grad u) by the MPS Laplacian (eq 7) with the harmonic mean
+mu_ij = 2 mu_i mu_j / (mu_i + mu_j) of the two viscosities (eq 8), the multiphase force at a viscosity
+jump. It is the predictor's own pass (`viscous_acceleration`), or, for an explicit viscous term without
+a yield stress (Simulation.fused), summed in the pressure-gradient pass (pressure.py) at the predicted
+state; both end in `viscous_finish`.
 
 No-slip walls: a wall or dummy particle j at depth s_j behind the face takes the velocity
 u_j = -(s_j / d_i) u_i for the fluid particle i at distance d_i in front of it (Morris et al. 1997),
@@ -76,11 +78,49 @@ def face_distance(g: GridInfo, P: StepParams, i, pos: ti.template(), wnear: ti.t
 
 
 @ti.func
+def viscous_finish(g: GridInfo, P: StepParams, i, nw, nbr: Ref, first: Ref, pos: Ref, vel: Ref, mat: Ref,
+                   mat_kind: Ref, mat_rho: Ref, xi, ui, mui, bw, bvec, lap, plain, hyper, lap_new: Ref):
+    """The viscous acceleration of particle i from its neighbour sums (lap = sum mu_ij du w, plain = sum
+    du w, hyper = sum (lap_old_j - lap_old_i) w over the moving neighbours; bw = sum beta_j w, bvec = sum
+    r_ij w over the walls): the walls' no-slip mirror, the hyperviscosity's wall velocity, and
+    lap_new[i] = lap(u)_i for the next step's hyperviscosity. Shared by the predictor's pass and the
+    fused pressure-gradient pass (pressure.py)."""
+    re2 = P.re_l * P.re_l
+    coef = 2.0 * DIM / (P.lam * P.n0_lap)
+    if P.no_slip:
+        # the walls' mirrored velocities -beta_j u_i, summed once (u_i is common to them)
+        lap -= mui * bw * ui
+        # the hyperviscosity's wall velocity: the mirror's and the extrapolation's mean
+        share = HYPER_WALL_EXTRAPOLATION
+        plain -= (1.0 - share) * bw * ui
+        if bw > 0.0:
+            # the extrapolation needs the particle's velocity gradient: a second pass over the
+            # list, made only beside a wall (the sums of the first pass stay as light as before)
+            S = ti.math.mat2(0.0)              # sum over fluid of (u_j - u_i) r_ij^T w_ij
+            M = ti.math.mat2(0.0)              # sum over fluid of r_ij r_ij^T w_ij
+            for m in range(first[i], first[i + 1]):
+                j = nbr[m]
+                if j < nw:
+                    continue
+                d = min_image(g, pos[j] - xi)
+                r2 = d.dot(d)
+                if r2 < re2:
+                    w = weight(ti.sqrt(r2), P.re_l)
+                    S += (vel[j] - ui).outer_product(d) * w
+                    M += d.outer_product(d) * w
+            tr = M.trace()
+            if M.determinant() > WELL_POSED * 0.25 * tr * tr:
+                plain += share * (S @ M.inverse() @ bvec)      # sum over walls of (G_i r_ij) w_ij
+    lap_new[i] = coef * plain
+    nu4 = ti.select(mat_kind[mat[i]] == BINGHAM, P.hyper_granular, P.hyper)
+    return coef * lap / mat_rho[mat[i]] - nu4 * coef * hyper
+
+
+@ti.func
 def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref, first: Ref, pos: Ref,
                          vel: Ref, mat: Ref, mat_kind: Ref, mat_rho: Ref, mu: Ref, wnear: Ref, wall_normal: Ref, wall_depth: Ref,
                          lap_old: Ref, lap_new: Ref, acc: Ref):
     re2 = P.re_l * P.re_l
-    coef = 2.0 * DIM / (P.lam * P.n0_lap)
     for i in range(nw, n):
         if mat[i] < 0:
             continue
@@ -112,33 +152,9 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr:
                     lap += harmonic_mean(mui, mu[j]) * du * w
                     plain += du * w
                     hyper += (lap_old[j] - li) * w
-        if P.no_slip:
-            # the walls' mirrored velocities -beta_j u_i, summed once (u_i is common to them)
-            lap -= mui * bw * ui
-            # the hyperviscosity's wall velocity: the mirror's and the extrapolation's mean
-            share = HYPER_WALL_EXTRAPOLATION
-            plain -= (1.0 - share) * bw * ui
-            if bw > 0.0:
-                # the extrapolation needs the particle's velocity gradient: a second pass over the
-                # list, made only beside a wall (the sums of the first pass stay as light as before)
-                S = ti.math.mat2(0.0)              # sum over fluid of (u_j - u_i) r_ij^T w_ij
-                M = ti.math.mat2(0.0)              # sum over fluid of r_ij r_ij^T w_ij
-                for m in range(first[i], first[i + 1]):
-                    j = nbr[m]
-                    if j < nw:
-                        continue
-                    d = min_image(g, pos[j] - xi)
-                    r2 = d.dot(d)
-                    if r2 < re2:
-                        w = weight(ti.sqrt(r2), P.re_l)
-                        S += (vel[j] - ui).outer_product(d) * w
-                        M += d.outer_product(d) * w
-                tr = M.trace()
-                if M.determinant() > WELL_POSED * 0.25 * tr * tr:
-                    plain += share * (S @ M.inverse() @ bvec)      # sum over walls of (G_i r_ij) w_ij
-        lap_new[i] = coef * plain
-        visc = coef * lap / mat_rho[mat[i]]
+        visc = viscous_finish(g, P, i, nw, nbr, first, pos, vel, mat, mat_kind, mat_rho, xi, ui, mui, bw, bvec,
+                              lap, plain, hyper, lap_new)
         if P.implicit:
-            visc = ti.math.vec2(0.0, 0.0)          # solved for in implicit_viscosity.py
-        nu4 = ti.select(mat_kind[mat[i]] == BINGHAM, P.hyper_granular, P.hyper)
-        acc[i] = visc - nu4 * coef * hyper + P.gravity
+            visc = -ti.select(mat_kind[mat[i]] == BINGHAM, P.hyper_granular, P.hyper) * \
+                2.0 * DIM / (P.lam * P.n0_lap) * hyper     # the rest is solved in implicit_viscosity.py
+        acc[i] = visc + P.gravity
