@@ -172,3 +172,37 @@ def test_a_removed_particle_still_listed_counts_for_nothing(simulation, tiny_tan
     assert np.array_equal(kept[0][live], rebuilt[0][live])
     assert np.array_equal(kept[1][live], rebuilt[1][live])
     assert (kept[0][: s.n_wall] == rebuilt[0][: s.n_wall]).all()
+
+
+def test_the_cell_sort_puts_each_live_particle_in_its_own_cell(ti_session):
+    """The counting sort over more cells than one scan block, the last block partial, in both the
+    default (sorted) and the atomic in-cell order: each cell's slice holds exactly its live particles,
+    and the starts are the exclusive scan of the counts."""
+    import taichi as ti
+    from taichi_mps.physics.grid import SCAN_BLOCK, CellGrid
+    rng = np.random.default_rng(3)
+    n = 3000
+    pts = rng.uniform(0.0, 1.0, (n, 2)).astype(np.float32)
+    alive = rng.uniform(size=n) > 0.1
+    pos = ti.Vector.ndarray(2, ti.f32, n)
+    pos.from_numpy(pts)
+    m = ti.ndarray(ti.i32, n)
+    m.from_numpy(np.where(alive, 0, -1).astype(np.int32))
+    first = 7                                      # particles below first are left out (walls)
+    for det in (True, False):
+        grid = CellGrid(np.zeros(2), np.ones(2), 0.03, n, deterministic=det)
+        assert grid.ncell > 3 * SCAN_BLOCK and grid.ncell % SCAN_BLOCK
+        grid.build(pos, m, n, first)
+        lo0, lo1, ih = grid.info.to_numpy()[:3]
+        ncx = grid.shape[0]
+        cell = np.floor((pts[:, 0] - lo0) * ih).astype(int) + ncx * np.floor((pts[:, 1] - lo1) * ih).astype(int)
+        live = alive & (np.arange(n) >= first)
+        counts = np.bincount(cell[live], minlength=grid.ncell)
+        start, order = grid.start.to_numpy(), grid.order.to_numpy()
+        assert np.array_equal(start, np.r_[0, np.cumsum(counts)])
+        for c in np.nonzero(counts)[0]:
+            got = order[start[c]:start[c + 1]]
+            want = np.nonzero(live & (cell == c))[0]
+            assert np.array_equal(np.sort(got), want)
+            if det:
+                assert np.array_equal(got, want)

@@ -110,9 +110,8 @@ def _listed_cell(g: GridInfo, pos: ti.template(), mat: ti.template(), first, i):
 
 
 @ti.func
-def _count(g: GridInfo, pos: ti.template(), mat: ti.template(), first, n, rank: ti.template(),
-           count: ti.template()):
-    """Each live particle's slot within its cell (atomic counter), and the cells' counts."""
+def _count(g: GridInfo, pos: ti.template(), mat: ti.template(), first, n, count: ti.template()):
+    """The cells' counts of live particles."""
     ti.loop_config(serialize=ti.static(serial_light()))
     for c in range(count.shape[0]):
         count[c] = 0
@@ -120,7 +119,7 @@ def _count(g: GridInfo, pos: ti.template(), mat: ti.template(), first, n, rank: 
     for i in range(n):
         k = _listed_cell(g, pos, mat, first, i)
         if k >= 0:
-            rank[i] = ti.atomic_add(count[k], 1)
+            ti.atomic_add(count[k], 1)
 
 
 @ti.func
@@ -158,13 +157,37 @@ def exclusive_scan(count: Arr, start: Arr, block: Arr, ncell: ti.i32):
 
 
 @ti.func
-def _place(g: GridInfo, pos: ti.template(), mat: ti.template(), first, n, rank: ti.template(),
-           start: ti.template(), order: ti.template()):
+def _place(g: GridInfo, pos: ti.template(), mat: ti.template(), first, n, start: ti.template(),
+           order: ti.template()):
+    """Each live particle into the next free place of its cell: start[k] is advanced as the cell
+    fills, so afterwards it holds the cell's end, the next cell's start (_unshift puts it back). No
+    per-particle rank is stored between the two passes (4 bytes a slot)."""
     ti.loop_config(serialize=ti.static(serial_light()))
     for i in range(n):
         k = _listed_cell(g, pos, mat, first, i)      # recomputed: cheaper than storing it
         if k >= 0:
-            order[start[k] + rank[i]] = i
+            order[ti.atomic_add(start[k], 1)] = i
+
+
+@ti.func
+def _unshift(start: ti.template(), block: ti.template(), ncell):
+    """start[k] = start[k - 1] for k = ncell - 1 .. 1 and start[0] = 0, by scan blocks: each block's
+    incoming value is read first, then the blocks shift in parallel."""
+    nb = (ncell + SCAN_BLOCK - 1) // SCAN_BLOCK
+    ti.loop_config(serialize=ti.static(serial_light()))
+    for b in range(nb):
+        v = 0
+        if b > 0:
+            v = start[b * SCAN_BLOCK - 1]
+        block[b] = v
+    ti.loop_config(serialize=ti.static(serial_light()))
+    for b in range(nb):
+        lo = b * SCAN_BLOCK
+        k = ti.min(lo + SCAN_BLOCK, ncell) - 1
+        while k > lo:
+            start[k] = start[k - 1]
+            k -= 1
+        start[lo] = block[b]
 
 
 @ti.func
@@ -186,13 +209,14 @@ def _sort_cells(ncell, start: ti.template(), order: ti.template()):
 
 @ti.kernel
 def _build(ga: Arr, pos: VecArr, mat: Arr, first: ti.i32, n: ti.i32, ncell: ti.i32,
-           deterministic: ti.i32, rank: Arr, start: Arr, block: Arr, order: Arr):
+           deterministic: ti.i32, start: Arr, block: Arr, order: Arr):
     """The whole counting sort in one launch (its passes run one after another); the cells' counts
-    are taken in ``start`` and scanned in place."""
+    are taken in ``start`` and scanned in place, and the placing pass's cursors are ``start`` too."""
     g = grid_info(ga)
-    _count(g, pos, mat, first, n, rank, start)
+    _count(g, pos, mat, first, n, start)
     scan(start, start, block, ncell)
-    _place(g, pos, mat, first, n, rank, start, order)
+    _place(g, pos, mat, first, n, start, order)
+    _unshift(start, block, ncell)
     _sort_cells(ncell * deterministic, start, order)     # a top-level (parallel) loop, empty if 0
 
 
@@ -226,21 +250,20 @@ class CellGrid:
                                       else np.float32))
         self.shape = (ncx, ncy)
         self.capacity = int(capacity)
-        self.rank = ti.ndarray(ti.i32, capacity)
         self.order = ti.ndarray(ti.i32, capacity)
         self.start = ti.ndarray(ti.i32, self.ncell + 1)
         self.block = ti.ndarray(ti.i32, (self.ncell + SCAN_BLOCK - 1) // SCAN_BLOCK)
 
     def build(self, pos, mat, n, first=0):
         """Sort the live particles of [first, n) by cell: ``order[start[c]:start[c + 1]]``."""
-        _build(self.info, pos, mat, first, n, self.ncell, int(self.deterministic), self.rank, self.start,
-               self.block, self.order)
+        _build(self.info, pos, mat, first, n, self.ncell, int(self.deterministic), self.start, self.block,
+               self.order)
 
     def live_count(self):
         return int(self.start[self.ncell])
 
     def bytes_per_particle(self):
-        """rank and order per particle slot, and the cells' starts and scan blocks shared out over the
-        slots (a tank mostly empty of particles pays for its empty cells)."""
+        """order per particle slot, and the cells' starts and scan blocks shared out over the slots (a
+        tank mostly empty of particles pays for its empty cells)."""
         per_cell = 4 * (self.ncell + 1) + 4 * ((self.ncell + SCAN_BLOCK - 1) // SCAN_BLOCK)
-        return 8 + per_cell / max(1, self.capacity)
+        return 4 + per_cell / max(1, self.capacity)
