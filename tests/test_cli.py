@@ -89,6 +89,8 @@ def test_run_json(tiny_run):
     assert info["viscous_solver"] == {"kind": "explicit"}
     assert info["steps"] / 16 <= info["neighbour_lists"]["builds"] <= info["steps"] + 1
     assert 10 <= info["neighbour_lists"]["slots_per_particle"] <= 40
+    assert info["neighbour_lists"]["fills"] >= info["neighbour_lists"]["builds"]
+    assert info["neighbour_lists"]["reallocations"] >= 0
 
 
 def test_final_npz(tiny_run):

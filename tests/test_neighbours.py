@@ -93,6 +93,8 @@ def test_lists_that_outgrow_their_room_are_laid_out_again(ti_session):
         nl.build(grid, pos, m, 0, live)
         assert nl.as_lists(live) == _brute(pts[:live], radius)
     assert nl.slots_per_particle() > FRESH       # the storage grew for the crowd
+    assert nl.builds == 4 and nl.fills >= 6      # both crowdings refilled (lattice -> crowd)
+    assert nl.reallocations >= 1
 
 
 def test_lists_kept_for_the_next_step_still_hold_every_neighbour(simulation, tiny_tank_text):

@@ -45,7 +45,7 @@ from .params import serial_light
 SKIN = 0.5              # of l0: the motion a list allows (its radius is re + SKIN l0)
 SLACK = 3               # places beyond a list's last count: room for the candidates it may gain
 FRESH = 48              # places for a particle listed for the first time (a lattice has 36 within 3.6 l0)
-GROWTH = 1.03           # storage allocated beyond what a build needs
+GROWTH = 1.01           # storage allocated beyond what a build needs (4 places a slot cost 1.6 bytes each %)
 
 
 @ti.kernel
@@ -124,11 +124,14 @@ class NeighbourLists:
         self.overflow = np.zeros(1, np.int32)      # written by _fill straight into host memory
         self.total = np.zeros(1, np.int32)         # written by _layout likewise
         self.builds = 0
+        self.fills = 0               # fill passes: builds plus the refills of lists that outgrew their room
+        self.reallocations = 0       # storage grown after the first build's sizing
 
     def _lay_out(self, mat, n, fresh_from, fresh):
         _layout(mat, n, fresh_from, fresh, self.cnt, self.first, self.block, self.total)
         need = int(self.total[0])
         if need > self.size:
+            self.reallocations += int(self.builds > 0)
             self.size = max(self.floor, int(GROWTH * need))
             self.nbr = ti.ndarray(ti.i32, self.size)
 
@@ -141,6 +144,7 @@ class NeighbourLists:
         while True:
             _fill(grid.info, pos, mat, nw, n, grid.start, grid.order, self.radius, self.null, self.first,
                   self.nbr, self.cnt, self.overflow)
+            self.fills += 1
             if not self.overflow[0]:
                 break
             self._lay_out(mat, n, n, 0)            # every count is true now: the next fill fits
