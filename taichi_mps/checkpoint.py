@@ -3,9 +3,9 @@
 A checkpoint holds, at a step boundary,
 - every per-particle array of the simulation (fields.PER_PARTICLE, in its own precision, the live
   slots [0, n)) and the per-step reductions (``stats``, which carry the removed count),
-- the scalars the next steps depend on (time, steps, the last speed and acceleration that set the
-  next time step, steps by time-step limit, the emitters' carried-over row fractions) and those run.json
-  reports (wall time, compile time, fluid particle-steps, CG iterations),
+- the scalars the next steps depend on (time, steps, the step of the last sort by cell, the last speed
+  and acceleration that set the next time step, steps by time-step limit, the emitters' carried-over
+  row fractions) and those run.json reports (wall time, compile time, fluid particle-steps, CG iterations),
 - where each output file stood (bytes of probes.csv, snapshot and frame counts, VTK entries), so a
   resumed run cuts off what an interrupted run wrote after the checkpoint and carries on from there,
 - where the run came from: the scene file, the --set overrides and a SHA-256 of the two, the end time,
@@ -53,7 +53,7 @@ def capture(sim):
     meta = {"time": sim.time, "steps": sim.steps, "removed": sim.removed, "n": s.n, "n_wall": s.n_wall,
             "limit_steps": dict(sim.limit_steps), "umax": sim.umax, "amax": sim.amax,
             "max_mach": sim.max_mach, "step_seconds": sim.step_seconds,
-            "lists": {"moved": sim._moved, "builds": sim.lists.builds},
+            "lists": {"moved": sim._moved, "builds": sim.lists.builds, "reordered_at": sim.reordered_at},
             "first_step_seconds": sim.first_step_seconds, "emitters": emitters,
             "implicit": None if sim.implicit is None else
             {"iterations": sim.implicit.iterations, "solves": sim.implicit.solves}}
@@ -97,6 +97,8 @@ def restore(sim, arrays, meta):
         sim.set_list_motion(float(meta["lists"]["moved"]))
     else:
         sim.positions_changed()
+    # a checkpoint of an earlier version sorted every 16 steps
+    sim.reordered_at = int(meta.get("lists", {}).get("reordered_at", sim.steps - sim.steps % 16))
 
 
 def write(run_dir, sim, run_meta):

@@ -19,7 +19,13 @@ from .physics.params import STEP_LAYOUT, pack_step
 from .physics.rheology import BINGHAM, material_tables, pore_fluid_index
 
 CLEARANCE = 0.1         # of l0: least distance a particle keeps from a wall face
-REORDER_EVERY = 16      # steps between sorting the particles by cell (memory locality; drops removed)
+# Sorting the particles by cell (memory locality; it also drops removed particles) forces a list
+# rebuild, so it waits for one that is near anyway: at least REORDER_EVERY steps after the last sort,
+# once the particles have used REORDER_MOTION of the lists' skin, and at the latest every REORDER_MAX
+# steps (a scene near rest, whose lists would otherwise live on, still gets its removed slots back)
+REORDER_EVERY = 16
+REORDER_MOTION = 0.5
+REORDER_MAX = 256
 
 
 class Simulation:
@@ -63,6 +69,7 @@ class Simulation:
         words = 4 if self.state.np_real == np.float64 else 2     # a 2-vector's words, for the reorder
         self.lists = NeighbourLists(self.capacity, list_radius, null=self.state.null, scratch_words=words)
         self._moved = math.inf          # largest displacement since the lists were built (inf: rebuild)
+        self.reordered_at = 0           # the step of the last sort by cell
         # the water table of submerged sand (pore_pressure.py): one column per spacing
         import taichi as ti
         self.pore_mat = pore_fluid_index(names, scene.materials)
@@ -134,7 +141,7 @@ class Simulation:
         t0 = time.perf_counter()
         s, g = self.state, self.grid
         mark = self._phase_clock()
-        if self.steps % REORDER_EVERY == 0:
+        if self.reorder_due():
             self.reorder()
         nw, n = s.n_wall, s.n
         if self._moved > 0.5 * SKIN * self.l0:
@@ -238,10 +245,16 @@ class Simulation:
         self.lists.build(self.grid, s.pos, s.mat, s.n_wall, s.n)
         self._moved = 0.0
 
+    def reorder_due(self):
+        since = self.steps - self.reordered_at
+        half_skin = 0.5 * SKIN * self.l0
+        return since >= REORDER_MAX or (since >= REORDER_EVERY and self._moved > REORDER_MOTION * half_skin)
+
     def reorder(self):
         """Sort the moving particles by cell (and drop removed ones); kernels only, no host copy
         but the one live count."""
         s = self.state
+        self.reordered_at = self.steps
         self.grid.build(s.pos, s.mat, s.n, first=s.n_wall)
         live = self.grid.live_count()
         # the lists' storage is free until they are rebuilt, right after: the sort's scratch

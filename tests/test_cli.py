@@ -84,10 +84,11 @@ def test_run_json(tiny_run):
     assert info["arch"] == "cpu"
     assert info["version"] == taichi_mps.__version__
     # water at 1e-3 Pa s is not stiff: the explicit viscous term; the lists are rebuilt at least with
-    # every reordering (16 steps); their storage holds the fluid's lists (the 36 lattice sites within
-    # re + 0.5 l0 each, less at the free surface) and the walls' shorter ones
+    # every reordering (at the latest every REORDER_MAX steps); their storage holds the fluid's lists
+    # (the 36 lattice sites within re + 0.5 l0 each, less at the free surface) and the walls' shorter ones
+    from taichi_mps.simulation import REORDER_MAX
     assert info["viscous_solver"] == {"kind": "explicit"}
-    assert info["steps"] / 16 <= info["neighbour_lists"]["builds"] <= info["steps"] + 1
+    assert info["steps"] / REORDER_MAX <= info["neighbour_lists"]["builds"] <= info["steps"] + 1
     assert 10 <= info["neighbour_lists"]["slots_per_particle"] <= 40
     assert info["neighbour_lists"]["fills"] >= info["neighbour_lists"]["builds"]
     assert info["neighbour_lists"]["reallocations"] >= 0

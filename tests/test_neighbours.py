@@ -107,7 +107,7 @@ def test_lists_kept_for_the_next_step_still_hold_every_neighbour(simulation, tin
     kept = 0
     for k in range(400):
         sim.step()
-        if k % 20 or sim._moved > 0.5 * SKIN * sim.l0 or sim.steps % 16 == 0:
+        if k % 20 or sim._moved > 0.5 * SKIN * sim.l0 or sim.reorder_due():
             continue             # rebuilt before the next step anyway
         kept += 1
         s = sim.state
