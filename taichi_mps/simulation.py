@@ -246,6 +246,7 @@ class Simulation:
         self._moved = 0.0
 
     def reorder_due(self):
+        """Whether this step starts with a sort by cell (REORDER_EVERY, REORDER_MOTION, REORDER_MAX)."""
         since = self.steps - self.reordered_at
         half_skin = 0.5 * SKIN * self.l0
         return since >= REORDER_MAX or (since >= REORDER_EVERY and self._moved > REORDER_MOTION * half_skin)
