@@ -208,3 +208,33 @@ def test_the_cell_sort_puts_each_live_particle_in_its_own_cell(ti_session):
             assert np.array_equal(np.sort(got), want)
             if det:
                 assert np.array_equal(got, want)
+
+
+def test_the_sort_by_cell_waits_for_a_rebuild_that_is_near(simulation, tiny_tank_text):
+    """Sorting the particles by cell forces a list rebuild, so it comes at least REORDER_EVERY steps
+    after the last sort once the particles have used REORDER_MOTION of the skin, and at the latest
+    every REORDER_MAX steps: a tank at rest is sorted only when that bound comes, a slumping block
+    whenever its motion calls for new lists anyway."""
+    from taichi_mps.physics.neighbours import SKIN
+    from taichi_mps.simulation import REORDER_EVERY, REORDER_MAX, REORDER_MOTION
+    at_rest = tiny_tank_text.replace("max = [0.1, 0.1]", "max = [0.2, 0.1]")     # fills the tank
+    for text, steps in ((at_rest, REORDER_MAX + 40), (tiny_tank_text, 300)):
+        sim = simulation(text)
+        sorts, moved = [], []
+        sort = sim.reorder
+
+        def recording():
+            sorts.append(sim.steps)
+            moved.append(sim._moved)
+            sort()
+        sim.reorder = recording
+        for _ in range(steps):
+            sim.step()
+        gaps = np.diff([0] + sorts)
+        assert sorts and (gaps >= REORDER_EVERY).all() and (gaps <= REORDER_MAX).all(), sorts
+        early = [m for g, m in zip(gaps, moved) if g < REORDER_MAX]
+        assert all(m > REORDER_MOTION * 0.5 * SKIN * sim.l0 for m in early)
+        if text is at_rest:
+            assert sorts == [REORDER_MAX] and sim.lists.builds <= 3
+        else:
+            assert len(sorts) >= 3              # the slump moves the particles: sorted with its rebuilds
