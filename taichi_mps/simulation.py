@@ -69,6 +69,7 @@ class Simulation:
         words = 4 if self.state.np_real == np.float64 else 2     # a 2-vector's words, for the reorder
         self.lists = NeighbourLists(self.capacity, list_radius, null=self.state.null, scratch_words=words)
         self._moved = math.inf          # largest displacement since the lists were built (inf: rebuild)
+        self.list_motion_bound = 0.5 * SKIN * l0      # the displacement a list allows (half its skin)
         self.reordered_at = 0           # the step of the last sort by cell
         # the water table of submerged sand (pore_pressure.py): one column per spacing
         import taichi as ti
@@ -144,7 +145,7 @@ class Simulation:
         if self.reorder_due():
             self.reorder()
         nw, n = s.n_wall, s.n
-        if self._moved > 0.5 * SKIN * self.l0:
+        if self._moved > self.list_motion_bound:
             self.build_lists()
         mark("neighbour search")
         L, A = self.lists, self.step_array
@@ -157,7 +158,7 @@ class Simulation:
             self.implicit.solve(g, L, A, s, dt)
         mark("viscosity and rheology")
         # the passes at r* need lists good for the predictor's motion too
-        rebuilt = self._moved + s.stats[integrate.STAT_PREDICTED] > 0.5 * SKIN * self.l0
+        rebuilt = self._moved + s.stats[integrate.STAT_PREDICTED] > self.list_motion_bound
         if rebuilt:
             self.build_lists()
             L = self.lists
@@ -248,8 +249,8 @@ class Simulation:
     def reorder_due(self):
         """Whether this step starts with a sort by cell (REORDER_EVERY, REORDER_MOTION, REORDER_MAX)."""
         since = self.steps - self.reordered_at
-        half_skin = 0.5 * SKIN * self.l0
-        return since >= REORDER_MAX or (since >= REORDER_EVERY and self._moved > REORDER_MOTION * half_skin)
+        return since >= REORDER_MAX or (since >= REORDER_EVERY
+                                        and self._moved > REORDER_MOTION * self.list_motion_bound)
 
     def reorder(self):
         """Sort the moving particles by cell (and drop removed ones); kernels only, no host copy
