@@ -196,7 +196,12 @@ def main():
         "viscosity at 0.25 or 1 (default 0.5), the hyperviscosity at 0.01 or 0.04 (0.02), the step at "
         "courant 0.1 (0.2), the support at 2.1 l0 (3.1) or the restitution at 0.5 (0.2), the front at "
         "T = 1.2 stays 15 to 18 % ahead (2026-12-13, with the dissipation defaults before issue 8's "
-        "change). This item of the solver issue is open. The right panel is the "
+        "change). The thin film at the tip runs too fast: its particles reach 3.8-4.0 m/s by T = 2.4, "
+        "1.4 times Ritter's 2 sqrt(g 2a) = 2.8 m/s, the fastest an ideal surge can run. The "
+        "hyperviscosity's wall terms feed it (with `solver.hyperviscosity=0` the tip stays below 2.1 m/s; "
+        "docs/method.md, Dissipation). It moves the body front only at T = 2.0-2.3, before the jet "
+        "detaches: without hyperviscosity the body front is 19 % ahead at T = 1.2, so the early lead has "
+        "another cause. This item of the solver issue is open. The right panel is the "
         "residual water height at the back wall.\n\n"
         f"![Dam break]({img})\n\n| series | T | Z experiment | Z simulated | error |\n|---|---|---|---|---|\n"
         f"{rows}\n")

@@ -53,6 +53,18 @@ def test_dam_break_front_against_martin_moyce(ti_session, tmp_path):
     assert h[-1] < 0.6
 
 
+@pytest.mark.xfail(strict=True, reason="the hyperviscosity's wall terms feed the tip's thin film to 1.4 times "
+                   "Ritter's bound (docs/method.md, 'The wall terms feed a thin film'); open in the solver issue")
+def test_dam_break_surge_runs_no_faster_than_ritter(ti_session, tmp_path):
+    """Ritter's shallow-water surge, 2 sqrt(g H) for a column of height H, is the fastest an ideal
+    dam-break front can run; the real one, slowed by the floor, runs slower. No particle may pass it."""
+    scene, out = V.run("dam_break", tmp_path, ["output.snapshots=true", "scene.end_time=0.2"])
+    H = scene.fluids[0]["max"][1] - scene.fluids[0]["min"][1]
+    bound = 2.0 * math.sqrt(-scene.gravity[1] * H)
+    fastest = max(float(np.linalg.norm(s["velocity"], axis=1).max()) for s in V.snapshots(out))
+    assert fastest < bound, f"a particle ran at {fastest:.2f} m/s, Ritter's bound is {bound:.2f} m/s"
+
+
 def test_poiseuille_profile(ti_session, tmp_path):
     r = V.poiseuille(tmp_path, ["scene.spacing=0.002"])
     assert r["L2_error"] < 0.02, f"L2 error {r['L2_error']:.2%} of the peak"
