@@ -45,7 +45,7 @@ def origin(path, overrides):
 def capture(sim):
     """(arrays, meta) of the simulation's state; host copies, at checkpoint times only."""
     s = sim.state
-    arrays = {f"state_{name}": getattr(s, name).to_numpy()[:s.n] for name in PER_PARTICLE}
+    arrays = {f"state_{name}": getattr(s, name).to_numpy()[:s.n] for name in s.per_particle()}
     arrays["stats"] = s.stats.copy()
     arrays["lists_first"], arrays["lists_nbr"], arrays["lists_cnt"] = sim.lists.capture(s.n)
     emitters = {"emitted": sim.emitters.emitted, "refused": sim.emitters.refused,
@@ -67,7 +67,9 @@ def restore(sim, arrays, meta):
     if int(meta["n_wall"]) != s.n_wall or n > s.capacity:
         raise UsageError(f"the checkpoint holds {n - int(meta['n_wall'])} moving and {meta['n_wall']} wall "
                          f"particles, which do not fit this scene's {s.capacity - s.n_wall} and {s.n_wall}")
-    for name in PER_PARTICLE:
+    for name in s.per_particle():
+        if f"state_{name}" not in arrays:
+            continue    # an earlier version's checkpoint: the slip response comes from the next density pass
         field = getattr(s, name)
         full = field.to_numpy()
         full[:n] = arrays[f"state_{name}"]

@@ -57,7 +57,13 @@ class Simulation:
                                         gain)
         nw = len(particles.wall_position)
         self.capacity = nw + len(pos) + int(extra_capacity)
-        self.state = ParticleState(self.capacity, nw, len(names))
+        self.has_sand = bool((self.rheology[0] == BINGHAM).any())
+        implicit = self._viscosity_is_implicit()
+        # the viscous term in the pressure-gradient pass (pressure.py), two neighbour passes a step
+        # instead of three: for an explicit viscous term of viscosities that stay put (the pass reads
+        # its neighbours' mu, which the yield stress would rewrite in that same pass) on one support
+        self.fused = not implicit and not self.has_sand and self.re_n == self.re_l
+        self.state = ParticleState(self.capacity, nw, len(names), fused=self.fused)
         self.state.upload(particles.wall_position, particles.wall_normal, particles.wall_depth,
                           particles.wall_layer, pos, particles.velocity, particles.material,
                           self.mat_rho, self.rheology)
@@ -78,7 +84,6 @@ class Simulation:
         self.ncol = int(math.ceil((hi[0] - lo[0]) / l0)) + 1
         self.water_top = ti.ndarray(self.state.real, self.ncol)
         self.sand_top = ti.ndarray(self.state.real, self.ncol)     # the sand's surface, same columns
-        self.has_sand = bool((self.rheology[0] == BINGHAM).any())
         self.time = 0.0
         self.steps = 0
         self.removed = 0
@@ -91,12 +96,8 @@ class Simulation:
         self.profile = False
         self.emitters = Emitters(scene, names)
         self.implicit = None
-        if self._viscosity_is_implicit():
+        if implicit:
             self.implicit = ImplicitViscosity(self.capacity, self.state.real)
-        # the viscous term in the pressure-gradient pass (pressure.py), two neighbour passes a step
-        # instead of three: for an explicit viscous term of viscosities that stay put (the pass reads
-        # its neighbours' mu, which the yield stress would rewrite in that same pass) on one support
-        self.fused = self.implicit is None and not self.has_sand and self.re_n == self.re_l
         self.phase_seconds = {}
         self.refresh()
 
@@ -150,7 +151,8 @@ class Simulation:
         mark("neighbour search")
         L, A = self.lists, self.step_array
         step.predictor(g.info, A, dt, nw, n, L.nbr, L.first, s.pos, s.vel, s.mat, s.mat_kind, s.mat_rho, s.mu,
-                       s.wnear, s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc, s.stats, self.fused)
+                       s.wnear, s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.slip, s.acc, s.stats,
+                       self.fused)
         if not self.fused:
             s.lap, s.lap_next = s.lap_next, s.lap
         if self.implicit is not None:
@@ -171,7 +173,7 @@ class Simulation:
         step.corrector(g.info, A, dt, nw, n, L.nbr, L.first, s.pos, s.vel, s.acc, s.mat, s.mat_rho, s.p, s.q,
                        s.dvel, s.mu, s.mat_kind, s.mat_mu, s.mat_coh, s.mat_tan, s.mat_cap, self.water_top,
                        s.wnear, s.wall_normal, s.wall_depth, self.sand_top, s.stats, s.lap, s.lap_next,
-                       self.fused)
+                       s.slip, self.fused)
         if self.fused:
             s.lap, s.lap_next = s.lap_next, s.lap
         st = s.stats
@@ -223,7 +225,8 @@ class Simulation:
         if self.pore_mat >= 0:
             pore_pressure.water_table(A, dt, s.n_wall, s.n, s.pos, s.mat, self.water_top)
         step.number_density_and_pressure(g.info, A, dt, s.n_wall, s.n, L.nbr, L.first,
-                                         s.pos, s.vel, s.mat, s.mat_rho, s.wall_layer, s.p, s.q, s.wnear)
+                                         s.pos, s.vel, s.mat, s.mat_rho, s.wall_layer, s.p, s.q, s.wnear,
+                                         s.wall_normal, s.wall_depth, s.slip)
 
     def refresh(self):
         """Number density and pressure at the current positions (before the first step)."""

@@ -1,13 +1,22 @@
-"""The wall treatment of the hyperviscosity's inner Laplacian (physics/viscosity.py): a wall particle
-takes the mean of the no-slip mirror and the particle's linear extrapolation. Both are exact for a
-linear profile that vanishes at the wall face, so there the inner Laplacian vanishes; a uniform slip
-along the wall, which the mirror alone sees in full (as the physical viscous term does), is seen by
-half."""
+"""The wall terms of the hyperviscosity (physics/viscosity.py). In the inner Laplacian a wall particle
+takes the particle's linear extrapolation, exact for every linear profile: a linear profile vanishing
+at the wall face and a uniform slip have no inner Laplacian. The no-slip mirror's share is taken
+pairwise (viscosity.mirror_pair): it never adds kinetic energy, conserves momentum, and answers a
+uniform slip by dragging the wall rows and pushing the rows above them."""
 import numpy as np
 import pytest
 
 
-def _inner_laplacian(ti_session, velocity):
+def _copy(array):
+    """An array of its own with the same contents: a fused simulation keeps the slip response in the
+    acceleration array, which the (unfused) predictor called here writes."""
+    import taichi as ti
+    out = ti.Vector.ndarray(2, array.dtype, array.shape[0])
+    out.from_numpy(array.to_numpy())
+    return out
+
+
+def _inner_laplacian(ti_session, velocity, overrides=()):
     """(positions, the inner Laplacian of the hyperviscosity, the viscous acceleration) of the
     Poiseuille channel (walls at y = 0 and 0.02 m, l0 = 1 mm) for the velocity field given."""
     from taichi_mps.physics import step
@@ -15,7 +24,7 @@ def _inner_laplacian(ti_session, velocity):
     from taichi_mps.scene.load import load_scene
     from taichi_mps.simulation import Simulation
     from taichi_mps.validation import SCENES
-    scene = load_scene(SCENES / "poiseuille.toml", ["scene.gravity=[0.0, 0.0]"])
+    scene = load_scene(SCENES / "poiseuille.toml", ["scene.gravity=[0.0, 0.0]", *overrides])
     sim = Simulation(scene, build_particles(scene))
     assert sim.implicit is None
     s, g = sim.state, sim.grid
@@ -25,9 +34,11 @@ def _inner_laplacian(ti_session, velocity):
     pos = s.pos.to_numpy()
     vel[nw:n] = velocity(pos[nw:n])
     s.vel.from_numpy(vel)
+    sim._pressure(0.0)                                    # the slip response of this velocity field
     L, A = sim.lists, sim.step_array
     step.predictor(g.info, A, 0.0, nw, n, L.nbr, L.first, s.pos, s.vel, s.mat, s.mat_kind, s.mat_rho, s.mu,
-                   s.wnear, s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc, s.stats, False)
+                   s.wnear, s.wall_normal, s.wall_depth, s.lap, s.lap_next, _copy(s.slip), s.acc, s.stats,
+                   False)
     return pos[nw:n], s.lap_next.to_numpy()[nw:n], s.acc.to_numpy()[nw:n], sim
 
 
@@ -40,15 +51,46 @@ def test_linear_profile_vanishing_at_the_face_has_no_inner_laplacian(ti_session)
     assert np.abs(lap[near]).max() < 0.05 * scale, np.abs(lap[near]).max() / scale
 
 
-def test_uniform_slip_is_seen_by_half_the_mirror(ti_session):
+def _hyperviscous(ti_session, velocity):
+    """(positions, velocities, the hyperviscous acceleration) of the Poiseuille channel for the velocity
+    field given, with no previous inner Laplacian: the no-slip mirror's pairwise term alone."""
+    pos, _, acc, sim = _inner_laplacian(ti_session, velocity)
+    _, _, acc0, _ = _inner_laplacian(ti_session, velocity, ["solver.hyperviscosity=0"])
+    return pos, velocity(pos), acc - acc0, sim
+
+
+def test_uniform_slip_has_no_inner_laplacian_and_the_mirror_drags_the_wall_rows(ti_session):
     slip = 0.01
-    pos, lap, acc, sim = _inner_laplacian(ti_session, lambda p: np.stack([slip + 0 * p[:, 0], 0 * p[:, 0]], 1))
-    nu = 0.1 / 1000.0                                     # the scene's kinematic viscosity
-    mirror = acc[:, 0] / nu                               # the viscous term's Laplacian: the full mirror
-    beside = np.abs(mirror) > 1e-3 * slip / sim.l0 ** 2   # particles with walls in their support
-    assert beside.sum() >= 40
-    assert lap[:, 0] == pytest.approx(0.5 * mirror, rel=1e-3, abs=1e-4 * slip / sim.l0 ** 2)
-    assert np.abs(lap[:, 1]).max() < 1e-4 * slip / sim.l0 ** 2
+    uniform = lambda p: np.stack([slip + 0 * p[:, 0], 0 * p[:, 0]], 1)
+    pos, lap, _, sim = _inner_laplacian(ti_session, uniform)
+    assert np.abs(lap).max() < 1e-4 * slip / sim.l0 ** 2
+    pos, u, a, sim = _hyperviscous(ti_session, uniform)
+    y = np.minimum(pos[:, 1], 0.02 - pos[:, 1])            # distance from the nearer face
+    first = y < sim.l0                                    # the wall rows
+    assert first.sum() >= 40
+    assert np.all(a[first, 0] < 0), "the wall rows are not dragged"
+    assert a[(y > 1.5 * sim.l0) & (y < 2.5 * sim.l0), 0].mean() > 0, "the next rows are not pushed"
+    scale = np.abs(a[:, 0]).sum()
+    assert scale > 0
+    assert abs(a[:, 0].sum()) < 1e-4 * scale              # momentum: what the wall rows lose, the rows above gain
+    assert abs(np.sum(u * a)) < 1e-4 * slip * scale       # and no energy either way
+
+
+@pytest.mark.parametrize("field", ["boundary layer", "noise"])
+def test_the_wall_term_never_adds_kinetic_energy(ti_session, field):
+    """A boundary layer, faster away from the wall, is where a mirror term inside the inner Laplacian
+    fed the faster rows (the dam break's tip ran at 1.4 times Ritter's bound); the pairwise form may
+    only remove energy, for any field."""
+    rng = np.random.default_rng(7)
+    if field == "boundary layer":
+        velocity = lambda p: np.stack([0.01 * np.sqrt(np.minimum(p[:, 1], 0.02 - p[:, 1]) / 0.01), 0 * p[:, 1]], 1)
+    else:
+        cache = {}
+        velocity = lambda p: cache.setdefault("u", 0.01 * rng.standard_normal(p.shape))
+    pos, u, a, sim = _hyperviscous(ti_session, velocity)
+    power = np.sum(u * a)
+    assert np.abs(a).max() > 0
+    assert power <= 1e-6 * np.abs(u * a).sum(), f"the wall term adds energy: {power:.3g}"
 
 
 def test_the_fused_pass_adds_the_predictors_viscous_term(ti_session):
@@ -74,7 +116,8 @@ def test_the_fused_pass_adds_the_predictors_viscous_term(ti_session):
     s.lap.from_numpy(lap_old)
     sim.refresh()
     step.predictor(g.info, A, 0.0, nw, n, L.nbr, L.first, s.pos, s.vel, s.mat, s.mat_kind, s.mat_rho, s.mu,
-                   s.wnear, s.wall_normal, s.wall_depth, s.lap, s.lap_next, s.acc, s.stats, False)
+                   s.wnear, s.wall_normal, s.wall_depth, s.lap, s.lap_next, _copy(s.slip), s.acc, s.stats,
+                   False)
     visc = s.acc.to_numpy()[nw:n] - sim.gravity
     lap_next = s.lap_next.to_numpy()[nw:n]
     dt = 1e-5
@@ -87,7 +130,8 @@ def test_the_fused_pass_adds_the_predictors_viscous_term(ti_session):
         s.lap_next.from_numpy(np.zeros_like(lap_old))
         step.corrector(g.info, A, dt, nw, n, L.nbr, L.first, s.pos, s.vel, s.acc, s.mat, s.mat_rho, s.p, s.q,
                        s.dvel, s.mu, s.mat_kind, s.mat_mu, s.mat_coh, s.mat_tan, s.mat_cap, sim.water_top,
-                       s.wnear, s.wall_normal, s.wall_depth, sim.sand_top, s.stats, s.lap, s.lap_next, fused)
+                       s.wnear, s.wall_normal, s.wall_depth, sim.sand_top, s.stats, s.lap, s.lap_next,
+                       s.slip, fused)
         dvel.append(s.dvel.to_numpy()[nw:n].astype(float))
     added = (dvel[1] - dvel[0]) / dt
     scale = np.abs(visc).max()

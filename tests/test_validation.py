@@ -32,10 +32,10 @@ def test_stratified_light_over_heavy(ti_session, tmp_path):
     assert r["interface_spread"] < r["spacing"], "the interface did not stay flat"
 
 
-# The surge runs ahead of Martin & Moyce's front by 6-15 % at 20 particles across (their gate was
+# The surge runs ahead of Martin & Moyce's front by 2.7-11.2 % at 20 particles across (their gate was
 # lifted, not removed, and the experiment lags); the target of the solver issue is 10 %. This test
-# holds the present accuracy (20 %) so that a regression fails; docs/validation.md reports the errors.
-DAM_BREAK_TOLERANCE = 0.20
+# holds the present accuracy (15 %) so that a regression fails; docs/validation.md reports the errors.
+DAM_BREAK_TOLERANCE = 0.15
 
 
 @pytest.mark.skipif(not REF.exists(), reason="shared/reference not beside the checkout")
@@ -53,8 +53,6 @@ def test_dam_break_front_against_martin_moyce(ti_session, tmp_path):
     assert h[-1] < 0.6
 
 
-@pytest.mark.xfail(strict=True, reason="the hyperviscosity's wall terms feed the tip's thin film to 1.4 times "
-                   "Ritter's bound (docs/method.md, 'The wall terms feed a thin film'); open in the solver issue")
 def test_dam_break_surge_runs_no_faster_than_ritter(ti_session, tmp_path):
     """Ritter's shallow-water surge, 2 sqrt(g H) for a column of height H, is the fastest an ideal
     dam-break front can run; the real one, slowed by the floor, runs slower. No particle may pass it."""

@@ -12,7 +12,7 @@ from .params import real_type, serial_light
 
 STATS = 8           # per-step reductions read back by the host: see integrate.STAT_*
 FAR = 1e30          # [m] the height a removed particle (and the free slot) is parked at
-PER_PARTICLE = ("pos", "vel", "acc", "dvel", "lap", "lap_next", "mu", "p", "q", "mat", "wnear")
+PER_PARTICLE = ("pos", "vel", "acc", "dvel", "lap", "lap_next", "mu", "p", "q", "mat", "wnear", "slip")
 
 
 @ti.kernel
@@ -76,7 +76,7 @@ def gather_moving(array, order, nw, m, scratch):
 
 
 class ParticleState:
-    def __init__(self, capacity, n_wall, n_materials):
+    def __init__(self, capacity, n_wall, n_materials, fused=False):
         real = real_type()
         self.real = real
         self.np_real = np.float64 if real == ti.f64 else np.float32
@@ -98,6 +98,10 @@ class ParticleState:
         self.wall_normal = ti.Vector.ndarray(2, real, nw)
         self.wall_depth = ti.ndarray(real, nw)
         self.wall_layer = ti.ndarray(ti.i32, nw)
+        # the fused step (Simulation.fused) has gravity as its predictor's only acceleration and reads
+        # no per-particle acc: that array then holds the slip response instead of a ninth 2-vector
+        self.fused = bool(fused)
+        self.slip = self.acc if self.fused else vec()   # the no-slip mirror's slip response (pressure.py)
         k = max(1, n_materials)
         self.mat_rho, self.mat_mu = ti.ndarray(real, k), ti.ndarray(real, k)
         self.mat_coh, self.mat_tan, self.mat_cap = ti.ndarray(real, k), ti.ndarray(real, k), ti.ndarray(real, k)
@@ -113,7 +117,8 @@ class ParticleState:
     def bytes_per_particle(self):
         b = 8 if self.real == ti.f64 else 4
         walls = (2 * b + b + 4) * self.n_wall / max(1, self.capacity)   # normal, depth, layer
-        return 6 * 2 * b + 3 * b + 2 * 4 + walls     # the per-particle arrays above (reorder: no scratch)
+        vectors = 6 if self.fused else 7             # slip shares acc's storage in the fused step
+        return vectors * 2 * b + 3 * b + 2 * 4 + walls   # the per-particle arrays above (reorder: no scratch)
 
     def upload(self, wall_pos, wall_normal, wall_depth, wall_layer, pos, vel, mat, mat_rho, rheology):
         """Fill the arrays; ``rheology`` is rheology.material_tables(...)."""
@@ -154,11 +159,15 @@ class ParticleState:
         """Move the live moving particles into the slots nw, nw + 1, ... in the order given (by cell,
         from CellGrid.build(first=n_wall)): neighbours then sit close in memory, and removed particles
         are dropped. ``scratch``: an i32 ndarray of at least 4 entries per slot (gather_moving)."""
-        for name in PER_PARTICLE:
+        for name in self.per_particle():
             gather_moving(getattr(self, name), order, self.n_wall, live, scratch)
         if self.n > self.n_wall + live:
             _mark_removed(self.mat, self.n_wall + live, self.n)
         self.n = self.n_wall + live
+
+    def per_particle(self):
+        """The names of PER_PARTICLE that hold arrays of their own (slip shares acc's when fused)."""
+        return [name for name in PER_PARTICLE if not (self.fused and name == "slip")]
 
     def moving_arrays(self):
         """Host copies of the moving particles (for output; never called inside the step loop)."""

@@ -201,7 +201,7 @@ def _serial_sum(partial: ti.template(), chunks):
 def finish_predictor(nw: ti.i32, n: ti.i32, dt: float, mat: Arr, pos: VecArr, vel: VecArr, x: VecArr,
                      acc: VecArr, stats: Arr):
     """u* = x, r* = r + dt u* (integrate.predict with the solved velocities)."""
-    integrate.predict(nw, n, dt, pos, vel, acc, mat, stats, x, True)
+    integrate.predict(nw, n, dt, pos, vel, acc, mat, stats, x, True, ti.math.vec2(0.0, 0.0), False)
 
 
 class ImplicitViscosity:

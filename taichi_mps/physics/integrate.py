@@ -35,10 +35,10 @@ def block_range(b, nw, n):
 
 @ti.func
 def predict(nw: ti.i32, n: ti.i32, dt: float, pos: Ref, vel: Ref, acc: Ref, mat: Ref, stats: Ref, solved: Ref,
-            implicit: ti.template()):
-    """u* = u + dt a (explicit), or u* = ``solved`` (the implicit viscous solve, which then sets
-    acc = (u* - u^n)/dt for the acceleration limit); r* = r + dt u*; stats[STAT_PREDICTED] = the
-    largest dt |u*| (for the neighbour lists)."""
+            implicit: ti.template(), gravity, fused: ti.template()):
+    """u* = u + dt a (explicit; with ``fused`` a = gravity, the array acc not read), or u* = ``solved``
+    (the implicit viscous solve, which then sets acc = (u* - u^n)/dt for the acceleration limit);
+    r* = r + dt u*; stats[STAT_PREDICTED] = the largest dt |u*| (for the neighbour lists)."""
     stats[STAT_PREDICTED] = 0.0
     ti.loop_config(serialize=ti.static(serial_light()))
     for b in range(REDUCE_BLOCKS):
@@ -50,6 +50,8 @@ def predict(nw: ti.i32, n: ti.i32, dt: float, pos: Ref, vel: Ref, acc: Ref, mat:
                 if ti.static(implicit):
                     u = solved[i]
                     acc[i] = (u - vel[i]) / dt
+                elif ti.static(fused):
+                    u += dt * gravity
                 else:
                     u += dt * acc[i]
                 vel[i] = u
@@ -60,7 +62,7 @@ def predict(nw: ti.i32, n: ti.i32, dt: float, pos: Ref, vel: Ref, acc: Ref, mat:
 
 @ti.func
 def correct(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, pos: Ref, vel: Ref, acc: Ref, dvel: Ref,
-            mat: Ref, wnear: Ref, wall_normal: Ref, wall_depth: Ref, stats: Ref):
+            mat: Ref, wnear: Ref, wall_normal: Ref, wall_depth: Ref, stats: Ref, fused: ti.template()):
     stats[STAT_SPEED] = 0.0
     stats[STAT_ACCEL] = 0.0
     stats[STAT_BAD] = 0.0
@@ -100,7 +102,10 @@ def correct(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, pos: Ref, vel: Re
                 x0 = P.dmin.x
                 x.x = x0 + (x.x - x0) - g.period * ti.floor((x.x - x0) / g.period)
             speed = u.norm()
-            a = (acc[i] + du / P.dt).norm()
+            a0 = P.gravity
+            if ti.static(not fused):
+                a0 = acc[i]
+            a = (a0 + du / P.dt).norm()
             if not (speed < 1e30 and a < 1e30):      # NaN or inf
                 bad += 1.0
             if x.x < P.dmin.x or x.y < P.dmin.y or x.x > P.dmax.x or x.y > P.dmax.y:

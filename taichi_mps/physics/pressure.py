@@ -4,7 +4,8 @@ Three passes per step, at the predicted positions r*:
 1. `density_pressure`: n_i (eq 4), p_i from the Tait equation (eq 3), and the artificial bulk-viscous
    pressure q_i = -alpha rho_i c0 l0 div(u*)_i, which damps compression waves and particle-scale noise
    but vanishes in shear flow and on a lattice at rest. It also finds each particle's nearest wall
-   particle, used by the no-slip extrapolation and the wall-face guard.
+   particle, used by the no-slip extrapolation and the wall-face guard, and, beside a no-slip wall,
+   the mirror's slip response B_i v_i that the hyperviscosity takes pairwise (viscosity.py).
 2. `wall_pressure`: wall and dummy particles take the pressure of the fluid around them, extrapolated
    hydrostatically (p_w = sum_f (p_f + rho_f g.(r_w - r_f)) w / sum_f w), so the gradient near a wall
    sees a full, consistent neighbourhood.
@@ -29,13 +30,15 @@ from .mps import gradient_term
 from .params import DIM, StepParams
 from .pore_pressure import buoyant_density, overburden_floor, pore_pressure
 from .rheology import BINGHAM, apparent_viscosity
-from .viscosity import face_distance, harmonic_mean, viscous_finish
+from .viscosity import face_distance, harmonic_mean, fit_basis, mirror_pair, velocity_fit, viscous_finish
 
 
 @ti.func
 def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref, first: Ref, pos: Ref,
-                     vel: Ref, mat: Ref, mat_rho: Ref, wall_layer: Ref, p: Ref, q: Ref, wnear: Ref):
+                     vel: Ref, mat: Ref, mat_rho: Ref, wall_layer: Ref, p: Ref, q: Ref, wnear: Ref,
+                     wall_normal: Ref, wall_depth: Ref, slip: Ref):
     re2 = P.re_n * P.re_n
+    rl2 = P.re_l * P.re_l
     reach = ti.max(P.re_n, P.re_l)
     for i in range(nw, n):
         if mat[i] < 0:
@@ -46,6 +49,8 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref
         div = 0.0
         dw = reach
         jw = -1
+        sw = 0.0            # over the walls in the Laplacian's support: sum w_ij and sum s_j w_ij
+        ssw = 0.0
         for m in range(first[i], first[i + 1]):
             j = nbr[m]
             d = min_image(g, pos[j] - xi)
@@ -55,6 +60,10 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref
                 ni += w
                 du = vel[j] - ui
                 div += du.dot(d) * (w / r2)
+            if j < nw and r2 < rl2:
+                wl = weight(ti.sqrt(r2), P.re_l)
+                sw += wl
+                ssw += wall_depth[j] * wl
             if j < nw and wall_layer[j] == 0:
                 r = ti.sqrt(r2)
                 if r < dw:
@@ -64,6 +73,19 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref
         p[i] = pi
         q[i] = -P.bulk * mat_rho[mat[i]] * P.c0 * P.l0 * (DIM / P.n0) * div
         wnear[i] = jw
+        # the no-slip mirror's slip response B_i v_i: B_i = sum over walls of beta_j w_ij
+        # (beta_j = 1 + s_j / d_i) and v_i the velocity at the wall face, extrapolated from the
+        # particle by its quadratic fit; zero for every quadratic profile vanishing at the face
+        # (Couette, Poiseuille), B_i u for a uniform slip u (viscosity.mirror_pair)
+        s = ti.math.vec2(0.0, 0.0)
+        if P.no_slip and sw > 0.0:
+            di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
+            v = ui
+            if jw >= 0:
+                v += velocity_fit(g, P, i, nw, nbr, first, pos, vel, xi, ui).transpose() @ \
+                    fit_basis(-di * wall_normal[jw], P.re_l)
+            s = (sw + ssw / di) * v
+        slip[i] = s
 
 
 @ti.func
@@ -96,7 +118,7 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
                         vel: Ref, mat: Ref, mat_rho: Ref, p: Ref, q: Ref, dvel: Ref, mu: Ref, mat_kind: Ref,
                         mat_mu: Ref, mat_coh: Ref, mat_tan: Ref, mat_cap: Ref, top: Ref, wnear: Ref,
                         wall_normal: Ref, wall_depth: Ref, stop: Ref, lap_old: Ref, lap_new: Ref,
-                        fused: ti.template()):
+                        slip: Ref, fused: ti.template()):
     re2 = P.re_n * P.re_n
     cd2 = P.coll_dist * P.coll_dist
     for i in range(nw, n):
@@ -121,7 +143,9 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
         plain = ti.math.vec2(0.0, 0.0)
         hyper = ti.math.vec2(0.0, 0.0)
         bw = 0.0
-        bvec = ti.math.vec2(0.0, 0.0)
+        bvec = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0])   # sum over walls of fit_basis(r_ij) w_ij
+        mirror = ti.math.vec2(0.0, 0.0)
+        si = slip[i]
         for m in range(first[i], first[i + 1]):
             j = nbr[m]
             d = min_image(g, pos[j] - xi)
@@ -132,12 +156,13 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
                 if ti.static(fused):                # re_l = re_n (Simulation.fused)
                     if j < nw:
                         bw += (1.0 + wall_depth[j] * inv_di) * w
-                        bvec += d * w
+                        bvec += fit_basis(d, P.re_l) * w
                     else:
                         dv = vel[j] - ui
                         lap += harmonic_mean(mui, mu[j]) * dv * w
                         plain += dv * w
                         hyper += (lap_old[j] - li) * w
+                        mirror += mirror_pair(si, slip[j], ui, vel[j]) * w
                 if bingham and (j < nw or mat_kind[mat[j]] == BINGHAM):
                     # the skeleton's own strain rate and pressure: the pore water flowing past the
                     # grains neither shears them nor carries their load
@@ -163,7 +188,7 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
         dvel[i] = -P.dt * grad / mat_rho[mat[i]] + coll
         if ti.static(fused):
             dvel[i] += P.dt * viscous_finish(g, P, i, nw, nbr, first, pos, vel, mat, mat_kind, mat_rho, xi, ui,
-                                             mui, bw, bvec, lap, plain, hyper, lap_new)
+                                             mui, bw, bvec, lap, plain, hyper, mirror, lap_new)
         m = mat[i]
         if bingham:
             # the yield stress on the kernel-averaged effective pressure: WC-MPS pressure scatters

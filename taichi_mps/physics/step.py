@@ -23,25 +23,26 @@ from .params import step_params
 @ti.kernel
 def predictor(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first: Arr, pos: VecArr,
               vel: VecArr, mat: Arr, mat_kind: Arr, mat_rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr,
-              wall_depth: Arr, lap_old: VecArr, lap_new: VecArr, acc: VecArr, stats: Arr, fused: ti.template()):
+              wall_depth: Arr, lap_old: VecArr, lap_new: VecArr, slip: VecArr, acc: VecArr, stats: Arr,
+              fused: ti.template()):
     g = grid_info(ga)
     P = step_params(pa, dt)
-    if ti.static(fused):
-        for i in range(nw, n):
-            acc[i] = P.gravity              # the viscous term comes with the pressure gradient
-    else:
+    if ti.static(not fused):             # fused: gravity alone, the viscous term comes in pass 3
         viscosity.viscous_acceleration(g, P, nw, n, nbr, first, pos, vel, mat, mat_kind, mat_rho, mu, wnear,
-                                       wall_normal, wall_depth, lap_old, lap_new, acc)
-    integrate.predict(nw, ti.select(P.implicit, nw, n), P.dt, pos, vel, acc, mat, stats, acc, False)
+                                       wall_normal, wall_depth, lap_old, lap_new, slip, acc)
+    integrate.predict(nw, ti.select(P.implicit, nw, n), P.dt, pos, vel, acc, mat, stats, acc, False,
+                      P.gravity, fused)
 
 
 @ti.kernel
 def number_density_and_pressure(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr,
                                 first: Arr, pos: VecArr, vel: VecArr, mat: Arr, mat_rho: Arr,
-                                wall_layer: Arr, p: Arr, q: Arr, wnear: Arr):
+                                wall_layer: Arr, p: Arr, q: Arr, wnear: Arr, wall_normal: VecArr,
+                                wall_depth: Arr, slip: VecArr):
     g = grid_info(ga)
     P = step_params(pa, dt)
-    pressure.density_pressure(g, P, nw, n, nbr, first, pos, vel, mat, mat_rho, wall_layer, p, q, wnear)
+    pressure.density_pressure(g, P, nw, n, nbr, first, pos, vel, mat, mat_rho, wall_layer, p, q, wnear,
+                              wall_normal, wall_depth, slip)
     pressure.wall_pressure(g, P, nw, nbr, first, pos, mat, mat_rho, p, q)
 
 
@@ -50,10 +51,10 @@ def corrector(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, firs
               vel: VecArr, acc: VecArr, mat: Arr, mat_rho: Arr, p: Arr, q: Arr, dvel: VecArr, mu: Arr,
               mat_kind: Arr, mat_mu: Arr, mat_coh: Arr, mat_tan: Arr, mat_cap: Arr, water_top: Arr,
               wnear: Arr, wall_normal: VecArr, wall_depth: Arr, sand_top: Arr, stats: Arr, lap_old: VecArr,
-              lap_new: VecArr, fused: ti.template()):
+              lap_new: VecArr, slip: VecArr, fused: ti.template()):
     g = grid_info(ga)
     P = step_params(pa, dt)
     pressure.pressure_correction(g, P, nw, n, nbr, first, pos, vel, mat, mat_rho, p, q, dvel, mu, mat_kind,
                                  mat_mu, mat_coh, mat_tan, mat_cap, water_top, wnear, wall_normal,
-                                 wall_depth, sand_top, lap_old, lap_new, fused)
-    integrate.correct(g, P, nw, n, pos, vel, acc, dvel, mat, wnear, wall_normal, wall_depth, stats)
+                                 wall_depth, sand_top, lap_old, lap_new, slip, fused)
+    integrate.correct(g, P, nw, n, pos, vel, acc, dvel, mat, wnear, wall_normal, wall_depth, stats, fused)

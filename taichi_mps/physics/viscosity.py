@@ -15,14 +15,18 @@ hyperviscosity -nu4 lap(lap u), nu4 = alpha4 c0 l0^3, with lap(u) taken from the
 (double-buffered): it damps a disturbance of wavelength 4 l0 at about 15 alpha4 c0/l0 but vanishes
 for uniform, linear and quadratic velocity fields, so shear and Poiseuille flows feel nothing of it.
 Its outer Laplacian leaves the walls out. In its inner Laplacian (no-slip walls) a wall particle j
-takes the mean of two velocities that are both exact for a linear profile vanishing at the face: the
-Morris mirror -(s_j/d_i) u_i and the particle's own linear extrapolation u_i + G_i r_ij, with G_i the
-corrected velocity gradient of its fluid neighbours (sum du r^T w times the inverse of sum r r^T w).
-The mirror alone sees a particle slipping along a wall as a Laplacian -(beta_j) u_i, beta_j = 1 + s_j/d_i
-up to 13, so it both drags wall rows (a dam-break column holds to the back wall) and, because inner and
-outer operators differ, can feed a flow slipping along the wall; the extrapolation alone sees no slip
-and no longer damps the tank's sloshing and circulation along the walls (measured, docs/method.md).
-The mean halves the slip response: HYPER_WALL_EXTRAPOLATION is the extrapolation's share.
+takes the particle's own extrapolation u_i + theta_i^T phi(r_ij), a weighted least-squares quadratic
+fit over its fluid neighbours (linear where they fix no curvature), so the inner Laplacian is exact
+near a wall for every quadratic field, a uniform slip included.
+Slip along a wall is answered by the no-slip mirror's slip response, taken pairwise (`mirror_pair`):
+s_i = B_i v_i, with B_i = sum over walls of beta_j w_ij (beta_j = 1 + s_j/d_i, the mirror's weights)
+and v_i the particle's fit extrapolated to the wall face. Its force on i is HYPER_MIRROR_SHARE nu4
+coef^2 sum_j (s_j - s_i) w_ij: zero for every profile satisfying no-slip to second order, a drag on
+the wall rows and a push on the rows above for a slipping flow (what damps a tank's sloshing and
+circulation along its walls), momentum-conserving pair by pair. A pair whose term would add kinetic
+energy ((s_j - s_i).(u_i - u_j) > 0: a wall row slower than the particles above it) is left out. The
+mirror inside the inner Laplacian, as before, fed such pairs through the outer one: the thin film at a
+dam-break tip ran at 1.4 times Ritter's bound (docs/method.md).
 alpha4 depends on particle i's rheology: solver.hyperviscosity for Newtonian fluids (0.08, which the
 tank at rest needs), solver.granular_hyperviscosity for Bingham sand (0.02: at 0.08 it holds a sand
 jet back in the air, shortens a granular collapse's runout and keeps an underwater pile moving).
@@ -36,8 +40,9 @@ from .rheology import BINGHAM
 
 MIN_FACE_DISTANCE = 0.25   # of l0: the no-slip extrapolation never divides by less
 FACE_PATCH = 0.55          # of l0: half the face a wall particle stands for (its neighbours are l0 apart)
-HYPER_WALL_EXTRAPOLATION = 0.5   # share of the linear extrapolation in the hyperviscosity's wall velocity
+HYPER_MIRROR_SHARE = 0.5   # the share of the no-slip mirror's slip response in the hyperviscosity
 WELL_POSED = 0.1           # det(sum r r^T w) / (tr/2)^2 below this: no gradient (too one-sided a neighbourhood)
+QUADRATIC_POSED = 0.02     # a pivot of the quadratic fit below this share of its diagonal: no curvature
 
 
 @ti.func
@@ -79,47 +84,119 @@ def face_distance(g: GridInfo, P: StepParams, i, pos: ti.template(), wnear: ti.t
 
 @ti.func
 def viscous_finish(g: GridInfo, P: StepParams, i, nw, nbr: Ref, first: Ref, pos: Ref, vel: Ref, mat: Ref,
-                   mat_kind: Ref, mat_rho: Ref, xi, ui, mui, bw, bvec, lap, plain, hyper, lap_new: Ref):
+                   mat_kind: Ref, mat_rho: Ref, xi, ui, mui, bw, bvec, lap, plain, hyper, mirror, lap_new: Ref):
     """The viscous acceleration of particle i from its neighbour sums (lap = sum mu_ij du w, plain = sum
-    du w, hyper = sum (lap_old_j - lap_old_i) w over the moving neighbours; bw = sum beta_j w, bvec = sum
-    r_ij w over the walls): the walls' no-slip mirror, the hyperviscosity's wall velocity, and
-    lap_new[i] = lap(u)_i for the next step's hyperviscosity. Shared by the predictor's pass and the
-    fused pressure-gradient pass (pressure.py)."""
+    du w, hyper = sum (lap_old_j - lap_old_i) w, mirror = sum of mirror_pair w over the moving
+    neighbours; bw = sum beta_j w, bvec = sum fit_basis(r_ij) w over the walls): the walls' no-slip
+    mirror, the hyperviscosity with its wall terms, and lap_new[i] = lap(u)_i for the next step's
+    hyperviscosity. Shared by the predictor's pass and the fused pressure-gradient pass (pressure.py)."""
     re2 = P.re_l * P.re_l
     coef = 2.0 * DIM / (P.lam * P.n0_lap)
     if P.no_slip:
         # the walls' mirrored velocities -beta_j u_i, summed once (u_i is common to them)
         lap -= mui * bw * ui
-        # the hyperviscosity's wall velocity: the mirror's and the extrapolation's mean
-        share = HYPER_WALL_EXTRAPOLATION
-        plain -= (1.0 - share) * bw * ui
+        # the inner Laplacian's wall velocity: the particle's fit, exact for every quadratic field
         if bw > 0.0:
-            # the extrapolation needs the particle's velocity gradient: a second pass over the
-            # list, made only beside a wall (the sums of the first pass stay as light as before)
-            S = ti.math.mat2(0.0)              # sum over fluid of (u_j - u_i) r_ij^T w_ij
-            M = ti.math.mat2(0.0)              # sum over fluid of r_ij r_ij^T w_ij
-            for m in range(first[i], first[i + 1]):
-                j = nbr[m]
-                if j < nw:
-                    continue
-                d = min_image(g, pos[j] - xi)
-                r2 = d.dot(d)
-                if r2 < re2:
-                    w = weight(ti.sqrt(r2), P.re_l)
-                    S += (vel[j] - ui).outer_product(d) * w
-                    M += d.outer_product(d) * w
-            tr = M.trace()
-            if M.determinant() > WELL_POSED * 0.25 * tr * tr:
-                plain += share * (S @ M.inverse() @ bvec)      # sum over walls of (G_i r_ij) w_ij
+            plain += velocity_fit(g, P, i, nw, nbr, first, pos, vel, xi, ui).transpose() @ bvec
     lap_new[i] = coef * plain
-    nu4 = ti.select(mat_kind[mat[i]] == BINGHAM, P.hyper_granular, P.hyper)
-    return coef * lap / mat_rho[mat[i]] - nu4 * coef * hyper
+    return coef * lap / mat_rho[mat[i]] + hyperviscous(P, mat_kind[mat[i]], hyper, mirror)
+
+
+@ti.func
+def fit_basis(r, re):
+    """phi(r) = (x, y, x^2/2, x y, y^2/2) in units of the support radius re: u_j - u_i ~ theta^T phi(r_ij)
+    is the second-order Taylor expansion about particle i."""
+    x = r[0] / re
+    y = r[1] / re
+    return ti.Vector([x, y, 0.5 * x * x, x * y, 0.5 * y * y])
+
+
+@ti.func
+def velocity_fit(g: GridInfo, P: StepParams, i, nw, nbr: Ref, first: Ref, pos: Ref, vel: Ref, xi, ui):
+    """theta (5 x 2), the weighted least-squares fit u_j - u_i = theta^T phi(r_ij) over particle i's
+    moving neighbours: quadratic where the neighbourhood fixes a quadratic (exact for every quadratic
+    field), linear where it fixes only a gradient (a film one or two particles thick; the last three
+    rows zero), zero where it fixes neither. A second pass over the list, made only beside a wall."""
+    re2 = P.re_l * P.re_l
+    A = ti.Matrix.zero(float, 5, 5)
+    B = ti.Matrix.zero(float, 5, 2)
+    for m in range(first[i], first[i + 1]):
+        j = nbr[m]
+        if j < nw:
+            continue
+        d = min_image(g, pos[j] - xi)
+        r2 = d.dot(d)
+        if r2 < re2:
+            w = weight(ti.sqrt(r2), P.re_l)
+            f = fit_basis(d, P.re_l)
+            A += w * f.outer_product(f)
+            B += w * f.outer_product(vel[j] - ui)
+    theta = ti.Matrix.zero(float, 5, 2)
+    # the linear fit first, from the gradient block (the fallback)
+    M = ti.Matrix([[A[0, 0], A[0, 1]], [A[1, 0], A[1, 1]]])
+    tr = M.trace()
+    if M.determinant() > WELL_POSED * 0.25 * tr * tr:
+        G = M.inverse() @ ti.Matrix([[B[0, 0], B[0, 1]], [B[1, 0], B[1, 1]]])
+        for c in ti.static(range(2)):
+            theta[0, c] = G[0, c]
+            theta[1, c] = G[1, c]
+        # the quadratic fit: elimination without pivoting (A is a Gram matrix, symmetric positive
+        # semi-definite); a pivot that falls below QUADRATIC_POSED of its diagonal means the
+        # neighbourhood does not fix the curvature
+        diag = ti.Vector([A[0, 0], A[1, 1], A[2, 2], A[3, 3], A[4, 4]])
+        posed = 1
+        for k in ti.static(range(5)):
+            piv = A[k, k]
+            if piv <= QUADRATIC_POSED * diag[k]:
+                posed = 0
+                piv = 1.0                      # keeps the (discarded) elimination finite
+            for r in ti.static(range(k + 1, 5)):
+                fct = A[r, k] / piv
+                for c in ti.static(range(k, 5)):
+                    A[r, c] -= fct * A[k, c]
+                for c in ti.static(range(2)):
+                    B[r, c] -= fct * B[k, c]
+        if posed == 1:
+            q = ti.Matrix.zero(float, 5, 2)
+            for k in ti.static(range(4, -1, -1)):
+                for c in ti.static(range(2)):
+                    rhs = B[k, c]
+                    for r in ti.static(range(k + 1, 5)):
+                        rhs -= A[k, r] * q[r, c]
+                    q[k, c] = rhs / A[k, k]
+            theta = q
+    return theta
+
+
+@ti.func
+def mirror_pair(si, sj, ui, uj):
+    """The pair (i, j)'s part of the no-slip mirror's slip response in the hyperviscosity, s_j - s_i
+    (s: the slip response of pressure.density_pressure), where it does not add kinetic energy to the pair, (s_j - s_i).(u_i - u_j) <= 0;
+    elsewhere (a wall row slower than the particles above it, which it would feed) nothing."""
+    ds = sj - si
+    out = ti.math.vec2(0.0, 0.0)
+    if ds.dot(ui - uj) <= 0.0:
+        out = ds
+    return out
+
+
+@ti.func
+def hyperviscous(P: StepParams, kind, hyper, mirror):
+    """-nu4 lap(lap u) from the outer sum `hyper` (of the previous step's inner Laplacians) and the
+    no-slip mirror's share HYPER_MIRROR_SHARE of the walls' velocity, the sum over the
+    moving neighbours of mirror_pair w (taken pairwise, not inside the inner Laplacian)."""
+    coef = 2.0 * DIM / (P.lam * P.n0_lap)
+    nu4 = ti.select(kind == BINGHAM, P.hyper_granular, P.hyper)
+    a = -nu4 * coef * hyper
+    if P.no_slip:
+        a += nu4 * coef * coef * HYPER_MIRROR_SHARE * mirror
+    return a
 
 
 @ti.func
 def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref, first: Ref, pos: Ref,
                          vel: Ref, mat: Ref, mat_kind: Ref, mat_rho: Ref, mu: Ref, wnear: Ref, wall_normal: Ref, wall_depth: Ref,
-                         lap_old: Ref, lap_new: Ref, acc: Ref):
+                         lap_old: Ref, lap_new: Ref, slip: Ref, acc: Ref):
     re2 = P.re_l * P.re_l
     for i in range(nw, n):
         if mat[i] < 0:
@@ -134,7 +211,9 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr:
         li = lap_old[i]
         inv_di = 1.0 / di
         bw = 0.0
-        bvec = ti.math.vec2(0.0, 0.0)              # sum over walls of r_ij w_ij
+        bvec = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0])   # sum over walls of fit_basis(r_ij) w_ij
+        mirror = ti.math.vec2(0.0, 0.0)
+        si = slip[i]
         for m in range(first[i], first[i + 1]):
             j = nbr[m]
             if mat[j] < 0:
@@ -146,15 +225,15 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr:
                 w = weight(ti.sqrt(r2), P.re_l)
                 if j < nw:
                     bw += (1.0 + wall_depth[j] * inv_di) * w      # beta_j w_j
-                    bvec += d * w
+                    bvec += fit_basis(d, P.re_l) * w
                 else:
                     du = vel[j] - ui
                     lap += harmonic_mean(mui, mu[j]) * du * w
                     plain += du * w
                     hyper += (lap_old[j] - li) * w
+                    mirror += mirror_pair(si, slip[j], ui, vel[j]) * w
         visc = viscous_finish(g, P, i, nw, nbr, first, pos, vel, mat, mat_kind, mat_rho, xi, ui, mui, bw, bvec,
-                              lap, plain, hyper, lap_new)
+                              lap, plain, hyper, mirror, lap_new)
         if P.implicit:
-            visc = -ti.select(mat_kind[mat[i]] == BINGHAM, P.hyper_granular, P.hyper) * \
-                2.0 * DIM / (P.lam * P.n0_lap) * hyper     # the rest is solved in implicit_viscosity.py
+            visc = hyperviscous(P, mat_kind[mat[i]], hyper, mirror)   # the rest: implicit_viscosity.py
         acc[i] = visc + P.gravity
