@@ -120,7 +120,9 @@ def test_hydrostatic_long_run_has_no_drift_or_energy_growth(ti_session, tmp_path
     """A tank at rest over 10^5 steps (issue 8): the pressures do not drift by more than 2 % of
     rho g h from their values after the first second, the largest speed stays below 2 % of sqrt(g H),
     the free surface does not drift by more than half a spacing, and the kinetic energy of the second
-    half of the run never exceeds that of the first."""
+    half of the run never exceeds that of the first. A drift is the mean over the run's last tenth
+    against the mean over the tenth after the first second: a single probe sample also carries the
+    pressure's noise, 0.2-0.5 % of rho g h (one standard deviation, measured), which is not drift."""
     from taichi_mps.scene.load import load_scene
     steps = 100_000
     l0, c0 = 0.02, 24.26                                    # the scene's default c0 at this depth
@@ -132,9 +134,11 @@ def test_hydrostatic_long_run_has_no_drift_or_energy_growth(ti_session, tmp_path
     assert V.json_load(tmp_path / "run.json")["steps"] >= 0.99 * steps
     probes = V.read_probes(tmp_path)
     first = int(np.argmin(np.abs(probes["time"] - 1.0)))
+    tenth = max(1, (len(probes["time"]) - first) // 10)
     names = [k for k in probes if k.startswith("p_")]          # the pressure probes, in scene order
     for name, row in zip(names, r["pressures"]):
-        drift = (probes[name][-1] - probes[name][first]) / row["expected"]
+        p = probes[name]
+        drift = (p[-tenth:].mean() - p[first:first + tenth].mean()) / row["expected"]
         assert abs(drift) < 0.02, f"{name} drifted by {drift:+.2%} of rho g h"
     snaps = list(V.snapshots(tmp_path))
     surface = np.array([s["position"][:, 1].max() for s in snaps])
