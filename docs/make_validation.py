@@ -199,7 +199,7 @@ def main():
         "change). The thin film at the tip ran at 1.4 times Ritter's bound 2 sqrt(g 2a) until the "
         "hyperviscosity's no-slip term was taken pairwise (docs/method.md, 'The wall terms fed a thin "
         "film'); now the foremost particles move together, below it (test "
-        "`test_dam_break_surge_runs_no_faster_than_ritter`), and the errors came down from 6.3-15.0 %. "
+        "`test_dam_break_surge_runs_no_faster_than_ritter`), and the largest error came down from 15.0 %. "
         "Without hyperviscosity the body front is 19 % ahead at T = 1.2, so the early lead is not "
         "the dissipation's. This item of the solver issue is open. The right panel is the "
         "residual water height at the back wall.\n\n"
@@ -229,7 +229,7 @@ def main():
         if "interface_error" in r:
             extra = (f" Interface velocity {r['u_interface']:.5f} m/s against {r['u_interface_exact']:.5f}: "
                      f"error {r['interface_error']:+.1%} at 10 particles per layer; at 20 particles per "
-                     f"layer (`pytest -m slow`) it falls to 2.4 %.")
+                     f"layer (`pytest -m slow`) it falls to 2.5 %.")
         sections.append(f"## {label}\n\n{text}\n\nMeasured L2 error {r['L2_error']:.2%} of the peak.{extra}\n\n"
                         f"![{label}]({img})\n")
     parts += sections

@@ -70,11 +70,15 @@ def test_settling_times_of_a_collapse_history():
 # not yet hold. a = 0.5, 2 (+8.3 %, 0.79 %) and 8 (-13.4 %, 0.73 %) meet both bounds. Judged at
 # 8 sqrt(H/g) instead, a = 1 and 4 rest (0.39 %, 0.56-0.84 %) but a = 2 and 8 do not (1.62 %, 3.7 %):
 # a few summit particles by the wall creep near 1 % of sqrt(gH) and late surface avalanches come and go.
+# With the hyperviscosity's no-slip mirror taken pairwise (0198669, docs/validation.md regenerated the
+# same day): a = 0.5, 2 and 8 at -17 / -4 / -13 % and 0.73 / 0.63 / 0.46 %; 1 and 4 as below.
 COLLAPSE_SHORTFALLS = {
-    1.0: "runout -19.2 % and a particle still moving at 1.33 % of sqrt(gH) at 5 sqrt(H/g), 2026-12-13; "
-         "at rest at 8 sqrt(H/g) (0.39 %, runout -18.5 to -18.9 % in three runs) (issue 4)",
-    4.0: "runout -5.2 % but a surface avalanche still moves at 4.6 % of sqrt(gH) at 5 sqrt(H/g), "
-         "2026-12-13; at rest by 5.6-7.4 sqrt(H/g) in four longer runs (runout -4 to -14 %) (issue 4)",
+    1.0: "runout -18 % and a particle still moving at 1.70 % of sqrt(gH) at 5 sqrt(H/g) (1.33 % before "
+         "0198669), 2026-12-13; at rest at 8 sqrt(H/g) (0.39 %, runout -18.5 to -18.9 % in three runs "
+         "before it) (issue 4)",
+    4.0: "runout -11 % but a surface avalanche still moves at 2.3 % of sqrt(gH) at 5 sqrt(H/g) (4.6 % "
+         "before 0198669), 2026-12-13; at rest by 5.6-7.4 sqrt(H/g) in four longer runs before it "
+         "(runout -4 to -14 %) (issue 4)",
 }
 # within a few per cent of a bound, so a run may land on either side: not strict
 COLLAPSE_AT_TOLERANCE = set()

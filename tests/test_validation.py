@@ -32,7 +32,7 @@ def test_stratified_light_over_heavy(ti_session, tmp_path):
     assert r["interface_spread"] < r["spacing"], "the interface did not stay flat"
 
 
-# The surge runs ahead of Martin & Moyce's front by 2.7-11.2 % at 20 particles across (their gate was
+# The surge runs up to 11.2 % ahead of Martin & Moyce's front at 20 particles across (their gate was
 # lifted, not removed, and the experiment lags); the target of the solver issue is 10 %. This test
 # holds the present accuracy (15 %) so that a regression fails; docs/validation.md reports the errors.
 DAM_BREAK_TOLERANCE = 0.15
