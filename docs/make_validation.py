@@ -201,7 +201,11 @@ def main():
         "film'); now the foremost particles move together, below it (test "
         "`test_dam_break_surge_runs_no_faster_than_ritter`), and the largest error came down from 15.0 %. "
         "Without hyperviscosity the body front is 19 % ahead at T = 1.2, so the early lead is not "
-        "the dissipation's. This item of the solver issue is open. The right panel is the "
+        "the dissipation's. Much of it is the weak compressibility: the run reaches Mach 0.11 at the "
+        "contract's default c0 = 10 sqrt(2 g H), and with `solver.sound_speed` at 1.5, 2 and 4 times it "
+        "the largest error is 10.3, 9.6 and 7.6 % (2026-12-13). The validation keeps the default, as "
+        "one set of defaults serves every scene. This item of the solver issue is open. The right "
+        "panel is the "
         "residual water height at the back wall.\n\n"
         f"![Dam break]({img})\n\n| series | T | Z experiment | Z simulated | error |\n|---|---|---|---|---|\n"
         f"{rows}\n")
