@@ -90,7 +90,6 @@ def viscous_finish(g: GridInfo, P: StepParams, i, nw, nbr: Ref, first: Ref, pos:
     neighbours; bw = sum beta_j w, bvec = sum fit_basis(r_ij) w over the walls): the walls' no-slip
     mirror, the hyperviscosity with its wall terms, and lap_new[i] = lap(u)_i for the next step's
     hyperviscosity. Shared by the predictor's pass and the fused pressure-gradient pass (pressure.py)."""
-    re2 = P.re_l * P.re_l
     coef = 2.0 * DIM / (P.lam * P.n0_lap)
     if P.no_slip:
         # the walls' mirrored velocities -beta_j u_i, summed once (u_i is common to them)
@@ -171,8 +170,9 @@ def velocity_fit(g: GridInfo, P: StepParams, i, nw, nbr: Ref, first: Ref, pos: R
 @ti.func
 def mirror_pair(si, sj, ui, uj):
     """The pair (i, j)'s part of the no-slip mirror's slip response in the hyperviscosity, s_j - s_i
-    (s: the slip response of pressure.density_pressure), where it does not add kinetic energy to the pair, (s_j - s_i).(u_i - u_j) <= 0;
-    elsewhere (a wall row slower than the particles above it, which it would feed) nothing."""
+    (s: the slip response of pressure.density_pressure), where it does not add kinetic energy to the
+    pair, (s_j - s_i).(u_i - u_j) <= 0; elsewhere (a wall row slower than the particles above it,
+    which it would feed) nothing."""
     ds = sj - si
     out = ti.math.vec2(0.0, 0.0)
     if ds.dot(ui - uj) <= 0.0:
