@@ -5,7 +5,7 @@ A checkpoint holds, at a step boundary,
   slots [0, n)) and the per-step reductions (``stats``, which carry the removed count),
 - the scalars the next steps depend on (time, steps, the step of the last sort by cell, the last speed
   and acceleration that set the next time step, steps by time-step limit, the emitters' carried-over
-  row fractions) and those run.json reports (wall time, compile time, fluid particle-steps, CG iterations),
+  row fractions, the settling clocks) and those run.json reports (wall time, compile time, fluid particle-steps, CG iterations),
 - where each output file stood (bytes of probes.csv, snapshot and frame counts, VTK entries), so a
   resumed run cuts off what an interrupted run wrote after the checkpoint and carries on from there,
 - where the run came from: the scene file, the --set overrides and a SHA-256 of the two, the end time,
@@ -55,6 +55,8 @@ def capture(sim):
             "max_mach": sim.max_mach, "step_seconds": sim.step_seconds,
             "lists": {"moved": sim._moved, "builds": sim.lists.builds, "reordered_at": sim.reordered_at},
             "first_step_seconds": sim.first_step_seconds, "emitters": emitters,
+            "settling": None if sim.settling is None else
+            {"clock": {str(k): v for k, v in sim.settling.clock.items()}, "exchanges": sim.settling.exchanges},
             "implicit": None if sim.implicit is None else
             {"iterations": sim.implicit.iterations, "solves": sim.implicit.solves}}
     return arrays, meta
@@ -90,6 +92,9 @@ def restore(sim, arrays, meta):
     if sim.implicit is not None and meta["implicit"]:
         sim.implicit.iterations = meta["implicit"]["iterations"]
         sim.implicit.solves = meta["implicit"]["solves"]
+    if sim.settling is not None and meta.get("settling"):
+        sim.settling.clock = {int(k): float(v) for k, v in meta["settling"]["clock"].items()}
+        sim.settling.exchanges = int(meta["settling"]["exchanges"])
     if "lists_first" in arrays and "lists" in meta:
         # the very lists the run had, and the motion since they were built (so it rebuilds them
         # when the uninterrupted run does); a checkpoint of an earlier version, whose lists were laid

@@ -205,6 +205,7 @@ def _info(info, sim, wall_clock, fluid_steps, earlier=0.0):
                       "steps_by_limit": dict(sim.limit_steps), "sound_speed": sim.c0,
                       "max_mach": sim.max_mach},
         "viscous_solver": _viscous_solver(sim),
+        "settling_exchanges": 0 if sim.settling is None else sim.settling.exchanges,
         "neighbour_lists": {"builds": sim.lists.builds, "fills": sim.lists.fills,
                             "reallocations": sim.lists.reallocations,
                             "slots_per_particle": round(sim.lists.slots_per_particle(), 2)},

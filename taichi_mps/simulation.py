@@ -17,6 +17,7 @@ from .physics.initial import default_sound_speed, hydrostatic_positions
 from .physics.kernel import lattice_constants, vertical_compression_gain
 from .physics.params import STEP_LAYOUT, pack_step
 from .physics.rheology import BINGHAM, material_tables, pore_fluid_index
+from .physics.settling import Settling
 
 CLEARANCE = 0.1         # of l0: least distance a particle keeps from a wall face
 # Sorting the particles by cell (memory locality; it also drops removed particles) forces a list
@@ -87,6 +88,11 @@ class Simulation:
         self.ncol = int(math.ceil((hi[0] - lo[0]) / l0)) + 1
         self.water_top = ti.ndarray(self.state.real, self.ncol)
         self.sand_top = ti.ndarray(self.state.real, self.ncol)     # the sand's surface, same columns
+        # pockets of pore fluid trapped in submerged sand rise out of it (settling.py)
+        self.settling = None
+        if self.gravity.any():
+            self.settling = Settling.make(self.capacity, l0, self.pore_mat, self.rheology[0],
+                                          [m.get("settling_velocity", 0.0) for m in mats])
         self.time = 0.0
         self.steps = 0
         self.removed = 0
@@ -187,6 +193,8 @@ class Simulation:
             self.first_step_seconds = elapsed
         self._moved = float(st[integrate.STAT_CORRECTED]) if rebuilt else \
             self._moved + float(st[integrate.STAT_MOVED])
+        if self.settling is not None:
+            self._settle(dt)
         if self.emitters and self.emitters.emit(s, self.time, dt):
             self.positions_changed()        # new particles: the lists must include them
         self.time += dt
@@ -197,6 +205,15 @@ class Simulation:
         if st[integrate.STAT_BAD] > 0 or self.umax > self.cfg["divergence_speed"] * self.c0:
             raise Diverged(self.diagnose(int(st[integrate.STAT_BAD])))
         return dt
+
+    def _settle(self, dt):
+        """The settling exchanges that are due after a step of dt (settling.py): materials only, no
+        particle moves, so the lists stay valid (they are rebuilt first if the step outran them)."""
+        due = self.settling.advance(dt)
+        if due:
+            if self._moved > self.list_motion_bound:
+                self.build_lists()
+            self.settling.run(self.grid.info, self.step_array, self.state, self.lists, due)
 
     def _viscous_is_stiff(self):
         """True when the explicit viscous limit would be below the acoustic one."""
@@ -278,6 +295,8 @@ class Simulation:
         b = self.state.bytes_per_particle() + self.grid.bytes_per_particle() + self.lists.bytes_per_particle()
         if self.implicit is not None:
             b += self.implicit.bytes_per_particle()
+        if self.settling is not None:
+            b += self.settling.bytes_per_particle()
         return b
 
     @property

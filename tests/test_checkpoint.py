@@ -117,7 +117,8 @@ def test_resume_without_a_checkpoint_is_refused(straight, tmp_path):
 # a Bingham sand jet into the tank: the rheology's state goes through the checkpoint too
 EMITTING = (TINY_TANK.replace("\n[[walls]]", SAND + "\n[[walls]]", 1)
             .replace("\n[output]", emitter("sand", (0.15, 0.15), 0.03, speed=2.0) + "\n[output]"))
-EMITTING_SET = ["solver.deterministic=true", 'solver.viscous_solver="implicit"']
+# (and the settling clocks: at 5 m/s a pass every 2 ms, many in the 100 steps)
+EMITTING_SET = ["solver.deterministic=true", 'solver.viscous_solver="implicit"', "materials.sand.settling_velocity=5.0"]
 
 
 def test_restore_in_process_with_emitters_and_implicit_viscosity(ti_session, simulation):
@@ -146,3 +147,4 @@ def test_restore_in_process_with_emitters_and_implicit_viscosity(ti_session, sim
     for key in ra:
         assert np.array_equal(ra[key], rb[key]) and np.array_equal(ra[key], rc[key]), key
     assert (a.time, a.steps, a.limit_steps) == (b.time, b.steps, b.limit_steps)
+    assert a.settling.clock == b.settling.clock and a.settling.exchanges == b.settling.exchanges
