@@ -105,8 +105,9 @@ def test_the_bundled_discharge_settles_into_a_mound_no_steeper_than_phi_plus_5(b
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 6: a mound 9 cm high with a ragged surface, flanks 34 / 7 deg "
-                   "for phi = 30, still creeping at 0.023 m/s at 2 s (2026-12-13, after issue 8's dissipation)")
+@pytest.mark.xfail(strict=True, reason="issue 6: a mound 12 cm high with a ragged surface, flanks 44.7 / 39.9 "
+                   "deg for phi = 30, still moving at 0.027 m/s at 2 s (2026-12-14, with the settling "
+                   "exchange; 34 / 7 deg and 0.023 m/s before it)")
 def test_the_bundled_discharge_mound_stands_near_its_angle_of_repose(bundled):
     """What a laboratory mound does: flanks within 10 degrees of phi, at rest (below 1 cm/s)."""
     scene, m = bundled
