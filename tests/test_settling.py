@@ -72,12 +72,11 @@ def test_an_exchange_keeps_the_momentum(ti_session, simulation):
     np.testing.assert_allclose(momentum(), p0, rtol=0, atol=1e-6 * np.abs(p0).max() + 1e-9)
 
 
-def test_the_clock_runs_a_pass_every_spacing_over_the_settling_velocity():
+def test_the_clock_runs_a_pass_every_spacing_over_the_settling_velocity(ti_session):
     """w_s = 0.05 m/s at l0 = 5 mm: a pass every 0.1 s, so 10 passes in 1 s of steps of 0.003 s; a
     material without a settling velocity, or a scene without a pore fluid, gets none."""
     from taichi_mps.physics.settling import Settling
-    s = Settling.__new__(Settling)
-    s.interval, s.clock = {1: 0.005 / 0.05}, {1: 0.0}
+    s = Settling(10, 0.005, {1: 0.05})
     passes = sum(1 for _ in range(334) if s.advance(0.003) == 0b10)
     assert passes == 10
     assert Settling.make(10, 0.005, -1, [0, 1], [0.0, 0.05]) is None
