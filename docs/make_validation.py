@@ -158,9 +158,15 @@ def main():
     parts.append(pressures_section(
         "Hydrostatic tank", r,
         f"`scenes/hydrostatic.toml`: 0.3 m of water at rest in a 0.4 m tank, l0 = 0.01 m, for 1 s. "
-        f"Reference p = rho g h (h below the free surface). Target: within 2 %; largest speed below "
+        f"Reference p = rho g h (h below the free surface, the mean top of the lattice columns plus half "
+        f"a spacing). The measured pressure is each probe's mean over the last "
+        f"{V.HYDROSTATIC_WINDOW:g} s, read every {V.HYDROSTATIC_SAMPLING * 1e3:g} ms: the weakly "
+        f"compressible tank rings about its rest state, and one sample reads the ringing's phase. "
+        f"Target: within 2 %; largest speed below "
         f"2 % of sqrt(g H). Measured largest speed after {r['time']:g} s: {r['max_speed']:.4f} m/s = "
-        f"{r['speed_ratio']:.2%} of sqrt(g H).", "hydrostatic.png"))
+        f"{r['speed_ratio']:.2%} of sqrt(g H). The walls are compressed with the fluid at the start "
+        f"(docs/method.md, Starting and settling), so the tank starts without a shock from its walls "
+        f"(`tests/test_start.py`).", "hydrostatic.png"))
 
     r = V.stratified(out / "strat")
     parts.append(pressures_section(

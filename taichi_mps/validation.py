@@ -41,21 +41,37 @@ def snapshots(out_dir):
 
 # ---------------------------------------------------------------- hydrostatics
 
+HYDROSTATIC_WINDOW = 0.2     # [s] the end of the run over which a probe's pressure is averaged
+HYDROSTATIC_SAMPLING = 0.01  # [s] the probes' output interval there (the tank rings at about 0.05 s)
+
+
+def column_surface(position, l0):
+    """The free surface of fluid at rest: the mean over the lattice columns of the top particle's
+    centre plus half a spacing (one particle lifted off the surface does not move it)."""
+    col = np.rint(position[:, 0] / l0 - 0.5).astype(np.int64)
+    order = np.lexsort((position[:, 1], col))
+    last = np.r_[np.nonzero(np.diff(col[order]))[0], len(order) - 1]
+    return float(position[order[last], 1].mean()) + 0.5 * l0
+
+
 def hydrostatic(out_dir, overrides=()):
-    """Tank at rest: pressure at depth against rho g h, and the largest speed against sqrt(g H)."""
-    scene, out = run("hydrostatic", out_dir, overrides)
+    """Tank at rest: pressure at depth against rho g h, and the largest speed against sqrt(g H).
+    The pressure is a probe's mean over the last HYDROSTATIC_WINDOW of the run: a weakly
+    compressible tank rings acoustically about its rest state, and a single sample reads the phase
+    of the ringing (at 20 mm under the old start, +-1.5 %). h is taken below column_surface."""
+    scene, out = run("hydrostatic", out_dir, [f"output.every={HYDROSTATIC_SAMPLING}"] + list(overrides))
     z = np.load(out / "final.npz")
     g = -scene.gravity[1]
     rho = scene.materials["water"]["density"]
-    y = z["position"][:, 1]
-    surface = y.max() + 0.5 * scene.spacing
+    surface = column_surface(z["position"], scene.spacing)
     depth0 = scene.fluids[0]["max"][1] - scene.fluids[0]["min"][1]
     probes = read_probes(out)
+    late = probes["time"] >= probes["time"][-1] - HYDROSTATIC_WINDOW
     rows = []
     for p in scene.probes:
         if p["kind"] == "pressure":
             expected = rho * g * (surface - p["position"][1])
-            measured = float(probes[p["name"]][-1])
+            measured = float(np.mean(probes[p["name"]][late]))
             rows.append({"depth": surface - p["position"][1], "measured": measured, "expected": expected,
                          "error": measured / expected - 1.0})
     speed = float(np.linalg.norm(z["velocity"], axis=1).max())
