@@ -164,9 +164,7 @@ def main():
         f"compressible tank rings about its rest state, and one sample reads the ringing's phase. "
         f"Target: within 2 %; largest speed below "
         f"2 % of sqrt(g H). Measured largest speed after {r['time']:g} s: {r['max_speed']:.4f} m/s = "
-        f"{r['speed_ratio']:.2%} of sqrt(g H). The walls are compressed with the fluid at the start "
-        f"(docs/method.md, Starting and settling), so the tank starts without a shock from its walls "
-        f"(`tests/test_start.py`).", "hydrostatic.png"))
+        f"{r['speed_ratio']:.2%} of sqrt(g H).", "hydrostatic.png"))
 
     r = V.stratified(out / "strat")
     parts.append(pressures_section(

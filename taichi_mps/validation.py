@@ -58,7 +58,8 @@ def hydrostatic(out_dir, overrides=()):
     """Tank at rest: pressure at depth against rho g h, and the largest speed against sqrt(g H).
     The pressure is a probe's mean over the last HYDROSTATIC_WINDOW of the run: a weakly
     compressible tank rings acoustically about its rest state, and a single sample reads the phase
-    of the ringing (at 20 mm under the old start, +-1.5 %). h is taken below column_surface."""
+    of the ringing (+-1.5 % at 20 mm; the start's shock from the walls, docs/method.md, sets it
+    ringing). h is taken below column_surface."""
     scene, out = run("hydrostatic", out_dir, [f"output.every={HYDROSTATIC_SAMPLING}"] + list(overrides))
     z = np.load(out / "final.npz")
     g = -scene.gravity[1]
