@@ -170,7 +170,8 @@ def main():
     parts.append(pressures_section(
         "Two fluids stratified", r,
         f"`scenes/stratified.toml`: 0.15 m of oil (800 kg/m^3) over 0.15 m of brine (1200 kg/m^3), "
-        f"l0 = 0.01 m, 1 s. Reference p = g sum rho_k h_k. Target: within 2 %, interface flat. "
+        f"l0 = 0.01 m, 1 s. Reference p = g sum rho_k h_k, pressure and surface read as in the tank "
+        f"above. Target: within 2 %, interface flat. "
         f"Measured interface height spread across the tank: {r['interface_spread'] * 1e3:.2f} mm "
         f"(l0 = {r['spacing'] * 1e3:.0f} mm).", "stratified.png"))
 

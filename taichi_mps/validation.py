@@ -54,6 +54,12 @@ def column_surface(position, l0):
     return float(position[order[last], 1].mean()) + 0.5 * l0
 
 
+def settled_pressure(probes, name):
+    """A pressure probe's mean over the last HYDROSTATIC_WINDOW of a run at rest (see hydrostatic)."""
+    late = probes["time"] >= probes["time"][-1] - HYDROSTATIC_WINDOW
+    return float(np.mean(probes[name][late]))
+
+
 def hydrostatic(out_dir, overrides=()):
     """Tank at rest: pressure at depth against rho g h, and the largest speed against sqrt(g H).
     The pressure is a probe's mean over the last HYDROSTATIC_WINDOW of the run: a weakly
@@ -67,12 +73,11 @@ def hydrostatic(out_dir, overrides=()):
     surface = column_surface(z["position"], scene.spacing)
     depth0 = scene.fluids[0]["max"][1] - scene.fluids[0]["min"][1]
     probes = read_probes(out)
-    late = probes["time"] >= probes["time"][-1] - HYDROSTATIC_WINDOW
     rows = []
     for p in scene.probes:
         if p["kind"] == "pressure":
             expected = rho * g * (surface - p["position"][1])
-            measured = float(np.mean(probes[p["name"]][late]))
+            measured = settled_pressure(probes, p["name"])
             rows.append({"depth": surface - p["position"][1], "measured": measured, "expected": expected,
                          "error": measured / expected - 1.0})
     speed = float(np.linalg.norm(z["velocity"], axis=1).max())
@@ -81,14 +86,15 @@ def hydrostatic(out_dir, overrides=()):
 
 
 def stratified(out_dir, overrides=()):
-    """Light over heavy at rest: pressure against g sum rho_k h_k, and a flat interface."""
-    scene, out = run("stratified", out_dir, overrides)
+    """Light over heavy at rest: pressure against g sum rho_k h_k, and a flat interface. The
+    pressure and the surface are read as in hydrostatic."""
+    scene, out = run("stratified", out_dir, [f"output.every={HYDROSTATIC_SAMPLING}"] + list(overrides))
     z = np.load(out / "final.npz")
     names = list(z["material_names"])
     g = -scene.gravity[1]
     layers = sorted(scene.fluids, key=lambda f: -f["max"][1])     # top first
     pos, mat = z["position"], z["material"]
-    surface = pos[:, 1].max() + 0.5 * scene.spacing
+    surface = column_surface(pos, scene.spacing)
     light = names.index(layers[0]["material"])
     heavy = names.index(layers[1]["material"])
     # the interface: midway between the lowest light and the highest heavy particle of each column
@@ -113,7 +119,7 @@ def stratified(out_dir, overrides=()):
                 expected = rho_l * g * (surface - y)
             else:
                 expected = g * (rho_l * (surface - interface) + rho_h * (interface - y))
-            measured = float(probes[p["name"]][-1])
+            measured = settled_pressure(probes, p["name"])
             rows.append({"depth": surface - y, "measured": measured, "expected": expected,
                          "error": measured / expected - 1.0})
     return {"pressures": rows, "interface_spread": float(heights.max() - heights.min()),
