@@ -13,7 +13,7 @@ from .physics.fields import ParticleState
 from .physics.grid import REACH, CellGrid
 from .physics.neighbours import SKIN, NeighbourLists
 from .physics.implicit_viscosity import ImplicitViscosity
-from .physics.initial import default_sound_speed, hydrostatic_positions
+from .physics.initial import default_sound_speed, hydrostatic_start, hydrostatic_walls
 from .physics.kernel import lattice_constants, vertical_compression_gain
 from .physics.params import STEP_LAYOUT, pack_step
 from .physics.rheology import BINGHAM, material_tables, pore_fluid_index
@@ -52,10 +52,12 @@ class Simulation:
         self.dmin, self.dmax = particles.domain_min, particles.domain_max
 
         pos = particles.position
+        wall_pos, wall_depth = particles.wall_position, particles.wall_depth
         if cfg["start"] == "hydrostatic" and len(pos):
             gain = vertical_compression_gain(cfg["support_radius"])
-            pos = hydrostatic_positions(pos, self.mat_rho[particles.material], l0, self.gravity[1], self.c0,
-                                        gain)
+            pos, runs = hydrostatic_start(pos, self.mat_rho[particles.material], l0, self.gravity[1], self.c0,
+                                          gain)
+            wall_pos, wall_depth = hydrostatic_walls(runs, l0, wall_pos, particles.wall_normal, wall_depth)
         nw = len(particles.wall_position)
         self.capacity = nw + len(pos) + int(extra_capacity)
         self.has_sand = bool((self.rheology[0] == BINGHAM).any())
@@ -68,7 +70,7 @@ class Simulation:
         # the harmonic mean of eq 8 per pair (which is then mu itself)
         self.uniform_viscosity = self.fused and len(set(self.rheology[1].tolist())) == 1
         self.state = ParticleState(self.capacity, nw, len(names), fused=self.fused)
-        self.state.upload(particles.wall_position, particles.wall_normal, particles.wall_depth,
+        self.state.upload(wall_pos, particles.wall_normal, wall_depth,
                           particles.wall_layer, pos, particles.velocity, particles.material,
                           self.mat_rho, self.rheology)
         lo = np.minimum(self.dmin, particles.wall_position.min(axis=0) if nw else self.dmin)

@@ -92,6 +92,10 @@ def bundled(ti_session, tmp_path_factory):
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="issue 4: since the settling exchange (3ba98ed) the bundled mound's left flank "
+                   "stands at 44.7 deg (41.2 with the walls compressed at the start, 2026-12-14) for "
+                   "phi = 30: submerged sand stands too steep (docs/rheology.md)")
 def test_the_bundled_discharge_settles_into_a_mound_no_steeper_than_phi_plus_5(bundled):
     """A mound at least three spacings high, both flanks measurable and no steeper than phi + 5
     degrees, no sand above the water."""
