@@ -74,8 +74,8 @@ def test_settling_times_of_a_collapse_history():
 # Aspect ratios that do not yet hold, with the reason (strict xfail), and those within a few per cent
 # of a bound, where a run may land on either side (not strict).
 # Since the walls are compressed with the fluid at the start (2026-12-14, docs/method.md) a = 8 runs out
-# -20.7 / -19.2 % (two runs; -14.3 / -15.7 % with the shock of uncompressed walls, which weakened the
-# column's base as it failed): on the bound.
+# -20.7 / -19.2 / -21 % (three runs; -14.3 / -15.7 % with the shock of uncompressed walls, which weakened
+# the column's base as it failed): on the bound.
 COLLAPSE_SHORTFALLS = {8.0: "issue 4: the tallest column runs out -19 to -21 % (bound 20 %) since the "
                             "hydrostatic start compresses the walls (docs/rheology.md)"}
 COLLAPSE_AT_TOLERANCE = {8.0}
