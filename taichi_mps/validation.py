@@ -48,7 +48,8 @@ HYDROSTATIC_SAMPLING = 0.01  # [s] the probes' output interval there (the tank r
 def column_surface(position, l0):
     """The free surface of fluid at rest: the mean over the lattice columns of the top particle's
     centre plus half a spacing (one particle lifted off the surface does not move it)."""
-    col = np.rint(position[:, 0] / l0 - 0.5).astype(np.int64)
+    from .physics.initial import lattice_column
+    col = lattice_column(position[:, 0], l0)
     order = np.lexsort((position[:, 1], col))
     last = np.r_[np.nonzero(np.diff(col[order]))[0], len(order) - 1]
     return float(position[order[last], 1].mean()) + 0.5 * l0
@@ -64,8 +65,8 @@ def hydrostatic(out_dir, overrides=()):
     """Tank at rest: pressure at depth against rho g h, and the largest speed against sqrt(g H).
     The pressure is a probe's mean over the last HYDROSTATIC_WINDOW of the run: a weakly
     compressible tank rings acoustically about its rest state, and a single sample reads the phase
-    of the ringing (+-1.5 % at 20 mm; the start's shock from the walls, docs/method.md, sets it
-    ringing). h is taken below column_surface."""
+    of the ringing (+-1.5 % at 20 mm under the start that left the walls uncompressed, docs/method.md).
+    h is taken below column_surface."""
     scene, out = run("hydrostatic", out_dir, [f"output.every={HYDROSTATIC_SAMPLING}"] + list(overrides))
     z = np.load(out / "final.npz")
     g = -scene.gravity[1]

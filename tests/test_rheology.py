@@ -81,11 +81,17 @@ COLLAPSE_SHORTFALLS = {8.0: "issue 4: the tallest column runs out -19 to -21 % (
 COLLAPSE_AT_TOLERANCE = {8.0}
 
 
+def with_shortfalls(values, shortfalls, at_tolerance=(), raises=None):
+    """The values as test parameters, those in ``shortfalls`` marked xfail with their reason: strict,
+    unless the value is ``at_tolerance`` (a run may land on either side of the bound)."""
+    return [pytest.param(v, marks=pytest.mark.xfail(strict=v not in at_tolerance, raises=raises,
+                                                    reason=shortfalls[v]))
+            if v in shortfalls else v for v in values]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("aspect", [
-    pytest.param(a, marks=pytest.mark.xfail(strict=a not in COLLAPSE_AT_TOLERANCE,
-                                            reason=COLLAPSE_SHORTFALLS[a]))
-    if a in COLLAPSE_SHORTFALLS else a for a in (0.5, 1.0, 2.0, 4.0, 8.0)])
+@pytest.mark.parametrize("aspect", with_shortfalls((0.5, 1.0, 2.0, 4.0, 8.0), COLLAPSE_SHORTFALLS,
+                                                   COLLAPSE_AT_TOLERANCE))
 def test_granular_collapse_aspect_ratios(ti_session, tmp_path, aspect):
     """The aspect ratios of Lajeunesse et al. (2005) and Lube et al. (2005), at the documented
     resolution (validation.collapse_resolution)."""
@@ -196,9 +202,7 @@ REPOSE_SHORTFALLS = {}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("phi", [
-    pytest.param(phi, marks=pytest.mark.xfail(strict=True, reason=REPOSE_SHORTFALLS[phi]))
-    if phi in REPOSE_SHORTFALLS else phi for phi in (25.0, 35.0)])
+@pytest.mark.parametrize("phi", with_shortfalls((25.0, 35.0), REPOSE_SHORTFALLS))
 def test_poured_heap_stands_at_the_friction_angle(ti_session, tmp_path, phi):
     """Angle of repose (issue 4): sand poured slowly onto a floor (scenes/sand_heap.toml at its own 5 mm
     spacing, two pours whose inlets differ by a micrometre, 3-6 minutes each) builds heaps whose flanks
@@ -219,10 +223,8 @@ SUBMERGED_SLOPE_SHORTFALLS = {35.0: "issue 4: the submerged 40 deg wedge stops a
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("phi", [
-    pytest.param(phi, marks=pytest.mark.xfail(strict=True, raises=AssertionError,
-                                              reason=SUBMERGED_SLOPE_SHORTFALLS[phi]))
-    if phi in SUBMERGED_SLOPE_SHORTFALLS else phi for phi in (25.0, 35.0)])
+@pytest.mark.parametrize("phi", with_shortfalls((25.0, 35.0), SUBMERGED_SLOPE_SHORTFALLS,
+                                                raises=AssertionError))
 def test_submerged_slope_slumps_to_the_friction_angle(ti_session, tmp_path, phi):
     """Under water the sand's strength is its buoyant weight's (issue 4): a submerged wedge 5 degrees
     steeper than phi (scenes/sand_slope_underwater.toml, 5 mm, 3 s) fails and comes to rest with both

@@ -19,6 +19,11 @@ REACH = 4               # of l0, across and along: a wall particle farther from 
 #                         than this (beyond the support and the wall layers) stays put
 
 
+def lattice_column(x, l0):
+    """The index of the lattice column (one spacing wide, centres at (k + 1/2) l0) holding each x."""
+    return np.rint(np.asarray(x) / l0 - 0.5).astype(np.int64)
+
+
 def default_sound_speed(scene, particles):
     """c0 = 10 max(sqrt(2 g H), U) (CONTRACT.md), or None where that is zero."""
     g = math.hypot(*scene.gravity)
@@ -49,7 +54,7 @@ def hydrostatic_start(pos, density, l0, gravity_y, c0, gain=1.0, gamma=GAMMA):
     if gravity_y >= 0 or len(pos) == 0:
         return pos, runs
     g = -gravity_y
-    col = np.rint(pos[:, 0] / l0 - 0.5).astype(np.int64)
+    col = lattice_column(pos[:, 0], l0)
     order = np.lexsort((-pos[:, 1], col))          # by column, top first
     out = pos.copy()
     start = 0
@@ -57,7 +62,8 @@ def hydrostatic_start(pos, density, l0, gravity_y, c0, gain=1.0, gamma=GAMMA):
         end = start
         while end + 1 < len(order) and col[order[end + 1]] == col[order[start]]:
             end += 1
-        runs += _compress_column(order[start:end + 1], pos, out, density, l0, g, c0, gain, gamma)
+        runs += _compress_column(int(col[order[start]]), order[start:end + 1], pos, out, density, l0, g, c0,
+                                 gain, gamma)
         start = end + 1
     return out, runs
 
@@ -80,7 +86,7 @@ def hydrostatic_walls(runs, l0, wall_pos, wall_normal, wall_depth):
     for run in runs:
         by_col.setdefault(run[0], []).append(run)
     cols = np.array(sorted(by_col))
-    wcol = np.rint(wall_pos[:, 0] / l0 - 0.5).astype(np.int64)
+    wcol = lattice_column(wall_pos[:, 0], l0)
     for k in range(len(wall_pos)):
         near = cols[np.argmin(np.abs(cols - wcol[k]))]
         if abs(near - wcol[k]) > REACH:
@@ -104,11 +110,10 @@ def _distance_to_run(run, y):
     return max(face - y, y - orig[-1], 0.0)
 
 
-def _compress_column(idx, pos, out, density, l0, g, c0, gain, gamma):
+def _compress_column(column, idx, pos, out, density, l0, g, c0, gain, gamma):
     y = pos[idx, 1]
     runs = np.split(np.arange(len(idx)), np.nonzero(np.diff(-y) > 1.5 * l0)[0] + 1)
     done = []
-    column = int(np.rint(pos[idx[0], 0] / l0 - 0.5))
     for run in runs:
         ids = idx[run]                                # top first
         weight = density[ids] * g * l0
