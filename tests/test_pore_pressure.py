@@ -125,3 +125,33 @@ def test_water_flowing_past_resting_sand_does_not_shear_it(ti_session, simulatio
     top = sand & (pos[:, 1] > 0.02)
     assert top.sum() >= 20
     np.testing.assert_allclose(mu[top], 1000.0, rtol=1e-3)
+
+
+@pytest.mark.parametrize("angle", [0.0, 25.0, 40.0])
+def test_overburden_floor_is_the_pressure_normal_to_a_slope(ti_session, simulation, angle):
+    """The floor near the sand's surface (pore_pressure.overburden_floor) on a column surface of slope
+    theta is the pressure of a layer parallel to it, rho |g| cos(theta) n at the depth n = d cos(theta)
+    normal to it (d the vertical depth), n capped at the support re_n; one-sided at the toe, where the
+    columns beyond have no surface. The vertical overburden rho |g| d would make the surface rows of a
+    35 deg slope 1.5 times too strong."""
+    from taichi_mps.physics import pore_pressure
+    from taichi_mps.physics.pore_pressure import NO_LEVEL
+    sim = simulation(BASE + SAND + _tank(0.04, water=False), REST)
+    l0, x0, tan_t = 0.01, sim.col_x0, np.tan(np.radians(angle))
+    centres = x0 + (np.arange(sim.ncol) + 0.5) * l0
+    level = 0.1 + tan_t * (centres - centres[0])
+    level[centres > 0.25] = NO_LEVEL                  # past the toe of the surface
+    top = ti.ndarray(sim.state.real, sim.ncol)
+    top.from_numpy(level.astype(sim.state.np_real))
+    k = np.append(np.searchsorted(centres, [0.1, 0.15]), np.flatnonzero(centres <= 0.25)[-1])   # the toe
+    depths = np.array([0.5 * l0, 0.02, 0.01])          # the first (0.1 m) also below the cap (re_n = 3.1 cm)
+    pts = np.stack([centres[k], level[k] - depths], axis=1)
+    pts = np.vstack([pts, [centres[k[0]], level[k[0]] - 0.08]])
+    depths = np.append(depths, 0.08)
+    p = ti.Vector.ndarray(2, sim.state.real, len(pts))
+    p.from_numpy(pts.astype(sim.state.np_real))
+    out = ti.ndarray(sim.state.real, len(pts))
+    pore_pressure.floor_sample(sim.step_array, 0.0, top, p, 2000.0, out)
+    cos_t = np.cos(np.radians(angle))
+    expected = 2000.0 * 9.81 * cos_t * np.minimum(depths * cos_t, 3.1 * l0)
+    np.testing.assert_allclose(out.to_numpy(), expected, rtol=2e-3)

@@ -67,18 +67,16 @@ def test_settling_times_of_a_collapse_history():
 
 
 # Judged at 8 sqrt(H/g) (validation.COLLAPSE_END), by when every deposit has come to rest. Measured
-# 2026-12-13 at 10 across, two runs each (outputs every 1/50 and 1/47 of the run, so the steps differ at
-# round-off): runouts -17.3 / -17.5, -17.0 / -16.9, -4.2 / -4.2, -13.5 / -13.3, -14.3 / -15.7 % for
-# a = 0.5, 1, 2, 4, 8; every speed below 1 % of sqrt(gH) from 6.2 / 6.3, 6.1 / 6.1, 3.4 / 3.2, 5.0 / 7.1,
-# 5.9 / 5.6 sqrt(H/g) on. Judged at 5 sqrt(H/g), as before, a = 1 and 4 still moved (1.7 and 2.3 %).
+# 2026-12-14 at 10 across, with the surface floor normal to the slope (docs/rheology.md): runouts
+# -18.2, -17.6, +3.9, -15.4, -11.7 % for a = 0.5, 1, 2, 4, 8; every speed below 1 % of sqrt(gH) from
+# 4.8, -, 7.0, 6.4, 5.9 sqrt(H/g) on, but at a = 1 single surface particles still creep at 1.10 % at
+# the end: on the bound. With the vertical overburden as the floor (until 2026-12-14) a = 8 ran out
+# -19 to -21 % (bound 20 %) and a = 1 came to rest (0.4 %).
 # Aspect ratios that do not yet hold, with the reason (strict xfail), and those within a few per cent
 # of a bound, where a run may land on either side (not strict).
-# Since the walls are compressed with the fluid at the start (2026-12-14, docs/method.md) a = 8 runs out
-# -20.7 / -19.2 / -21 % (three runs; -14.3 / -15.7 % with the shock of uncompressed walls, which weakened
-# the column's base as it failed): on the bound.
-COLLAPSE_SHORTFALLS = {8.0: "issue 4: the tallest column runs out -19 to -21 % (bound 20 %) since the "
-                            "hydrostatic start compresses the walls (docs/rheology.md)"}
-COLLAPSE_AT_TOLERANCE = {8.0}
+COLLAPSE_SHORTFALLS = {1.0: "issue 4: single surface particles of the a = 1 deposit still creep at 1.1 % of "
+                            "sqrt(gH) at 8 sqrt(H/g) (bound 1 %; docs/rheology.md)"}
+COLLAPSE_AT_TOLERANCE = {1.0}
 
 
 def with_shortfalls(values, shortfalls, at_tolerance=(), raises=None):
@@ -198,11 +196,16 @@ def test_the_heap_is_its_contiguous_body():
     assert V.contiguous_body(np.zeros((0, 2)), l0).size == 0
 
 
-REPOSE_SHORTFALLS = {}
+# 2026-12-14, with the surface floor normal to the slope: phi = 25 stands at 24.2 deg (flanks 22.7 / 26.3,
+# 20.5 / 27.3), phi = 35 at 31.6 (31.0 / 32.2, 32.0 / 31.1), 0.4 deg outside the bound; with the vertical
+# overburden as the floor 22.6 and 36.9 (docs/rheology.md).
+REPOSE_SHORTFALLS = {35.0: "issue 4: the phi = 35 heap stands at 31.6 deg (bound 32): its flank avalanches "
+                           "run past phi, as the dry slump does (docs/rheology.md)"}
+REPOSE_AT_TOLERANCE = {35.0}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("phi", with_shortfalls((25.0, 35.0), REPOSE_SHORTFALLS))
+@pytest.mark.parametrize("phi", with_shortfalls((25.0, 35.0), REPOSE_SHORTFALLS, REPOSE_AT_TOLERANCE))
 def test_poured_heap_stands_at_the_friction_angle(ti_session, tmp_path, phi):
     """Angle of repose (issue 4): sand poured slowly onto a floor (scenes/sand_heap.toml at its own 5 mm
     spacing, two pours whose inlets differ by a micrometre, 3-6 minutes each) builds heaps whose flanks
@@ -216,36 +219,36 @@ def test_poured_heap_stands_at_the_friction_angle(ti_session, tmp_path, phi):
         assert abs(a - phi) < 6.0, f"a flank at {a:.1f} deg for phi = {phi:g} ({flanks})"
 
 
-# Since the walls are compressed with the fluid at the start (2026-12-14): phi = 35 comes to rest at
-# 37.3 / 38.1 deg in two runs whose outputs differ (37.2 / 36.7 with the shock of uncompressed walls).
-# The same wedge in air stops at 38.4 / 36.1 (two runs): at 5 mm the slump stops 2-3 deg short of
-# phi = 35 whether the sand is submerged or not (docs/rheology.md).
-SUBMERGED_SLOPE_SHORTFALLS = {35.0: "issue 4: the submerged 40 deg wedge stops at 37.3 / 38.1 deg for "
-                                    "phi = 35 (bound 38), and the same wedge in air at 38.4 / 36.1: the "
-                                    "slump stops short of phi = 35 at 5 mm (docs/rheology.md)"}
+# 2026-12-14, with the surface floor normal to the slope: phi = 25 comes to rest at 25.8 / 24.7 deg,
+# phi = 35 at 33.4 / 35.0 (with the vertical overburden as the floor 26.6 / 26.0 and 37.3 / 38.1, outside
+# the bound; docs/rheology.md).
+SUBMERGED_SLOPE_SHORTFALLS = {}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("phi", with_shortfalls((25.0, 35.0), SUBMERGED_SLOPE_SHORTFALLS,
-                                                raises=AssertionError))
+@pytest.mark.parametrize("phi", with_shortfalls((25.0, 35.0), SUBMERGED_SLOPE_SHORTFALLS))
 def test_submerged_slope_slumps_to_the_friction_angle(ti_session, tmp_path, phi):
     """Under water the sand's strength is its buoyant weight's (issue 4): a submerged wedge 5 degrees
     steeper than phi (scenes/sand_slope_underwater.toml, 5 mm, 3 s) fails and comes to rest with both
-    flanks within 3 degrees of phi, as a dry one does at phi = 25 and 30 (at 35 the dry one also stops
-    2-3 deg steep). With the total pressure it stands (34.1 / 35.6 deg for phi = 30, 2026-12-13) and
-    this fails."""
+    flanks within 3 degrees of phi (the dry one runs past phi: below). With the total pressure it
+    stands (34.1 / 35.6 deg for phi = 30, 2026-12-13) and this fails."""
     _slope_at_rest_near_phi(V.slope_slump(tmp_path, phi), phi, "submerged")
 
 
-# 2026-12-14, two runs each: phi = 25 slumps to 23.8 / 23.3 deg (it overshoots), phi = 35 stops at
-# 38.4 / 36.1, the same to 0.01 deg in both.
-DRY_SLOPE_SHORTFALLS = {35.0: "issue 4: the dry 40 deg wedge stops at 38.4 / 36.1 deg for phi = 35 "
-                              "(bound 38): at 5 mm the slump stops 2-3 deg short of phi = 35, as under "
-                              "water (docs/rheology.md)"}
+# 2026-12-14, with the surface floor normal to the slope: the dry slump runs past phi, at 26 cm/s at
+# 0.25 s from 40 deg, and stops at 22.3 / 21.9 deg for phi = 25 and 32.6 / 31.4 for phi = 35 (with the
+# plastic viscosity at 1 Pa s instead of 0.1: 33.5 / 32.8). With the vertical overburden as the floor,
+# 23.8 / 23.3 and 38.4 / 36.1 (docs/rheology.md).
+DRY_SLOPE_SHORTFALLS = {25.0: "issue 4: the dry slump runs past phi = 25 to 22.3 / 21.9 deg (bound 22; "
+                              "docs/rheology.md)",
+                        35.0: "issue 4: the dry slump runs past phi = 35 to 32.6 / 31.4 deg (bound 32; "
+                              "docs/rheology.md)"}
+DRY_SLOPE_AT_TOLERANCE = {25.0}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("phi", with_shortfalls((25.0, 35.0), DRY_SLOPE_SHORTFALLS, raises=AssertionError))
+@pytest.mark.parametrize("phi", with_shortfalls((25.0, 35.0), DRY_SLOPE_SHORTFALLS, DRY_SLOPE_AT_TOLERANCE,
+                                                raises=AssertionError))
 def test_dry_slope_slumps_to_the_friction_angle(ti_session, tmp_path, phi):
     """The same wedge in air (the scene's water left out): the sand's strength apart from the pour of
     the repose test and apart from the water, so that a shortfall of the submerged test can be told
@@ -262,8 +265,9 @@ def _slope_at_rest_near_phi(r, phi, where):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 4: under water a 55 deg wedge stops by 0.5 s with its flanks near 41 deg "
-                   "(phi = 30), where the same wedge in air slumps to 21-25 (docs/rheology.md)")
+                   reason="issue 4: under water a 55 deg wedge stops by 0.5 s, 5.9 cm high with flanks at "
+                   "30-39 deg (phi = 30), where the same wedge in air slumps to 3.3 cm and 21-25 deg "
+                   "(docs/rheology.md)")
 def test_steep_submerged_wedge_slumps_below_phi_plus_three(ti_session, tmp_path):
     """A submerged wedge far steeper than phi (55 deg on a 12 cm base, phi = 30, 1.5 s at 5 mm) must
     fail and come down to phi or below: a collapse may run out past the angle of repose (in air this

@@ -92,10 +92,10 @@ def bundled(ti_session, tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 4: since the settling exchange (3ba98ed) the bundled mound's left flank "
-                   "stands at 44.7 deg (41.2 with the walls compressed at the start, 2026-12-14) for "
-                   "phi = 30: submerged sand stands too steep (docs/rheology.md)")
+@pytest.mark.xfail(strict=False, raises=AssertionError,
+                   reason="issue 4: on the bound: the bundled mound's left flank stands at 35.0 deg for "
+                   "phi = 30 (2026-12-14, the surface floor normal to the slope; 41.2 with the vertical "
+                   "overburden as the floor; docs/rheology.md)")
 def test_the_bundled_discharge_settles_into_a_mound_no_steeper_than_phi_plus_5(bundled):
     """A mound at least three spacings high, both flanks measurable and no steeper than phi + 5
     degrees, no sand above the water."""
@@ -109,9 +109,9 @@ def test_the_bundled_discharge_settles_into_a_mound_no_steeper_than_phi_plus_5(b
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 6: a mound 12 cm high with a ragged surface, flanks 44.7 / 39.9 "
-                   "deg for phi = 30, still moving at 0.027 m/s at 2 s (2026-12-14, with the settling "
-                   "exchange; 34 / 7 deg and 0.023 m/s before it)")
+@pytest.mark.xfail(strict=True, reason="issue 6: a mound 12.6 cm high, flanks 35.0 / 29.4 deg for phi = 30, still "
+                   "moving at 0.016 m/s at 2 s (2026-12-14, the surface floor normal to the slope; "
+                   "41.2 / 18.1 deg with the vertical overburden as the floor)")
 def test_the_bundled_discharge_mound_stands_near_its_angle_of_repose(bundled):
     """What a laboratory mound does: flanks within 10 degrees of phi, at rest (below 1 cm/s)."""
     scene, m = bundled

@@ -174,13 +174,47 @@ def sand_surface(pa, dt, nw, n, pos, mat, mat_kind, mat_rho, p, water, top):
     _sand_surface(pa, dt, nw, n, pos, mat, mat_kind, mat_rho, p, water, top, below)
 
 
+SLOPE_COLUMNS = 2      # the surface's slope is read over this many columns on either side
+
+
+@ti.func
+def surface_slope(P: StepParams, stop: ti.template(), c):
+    """dh/dx of the column sand surface at column c: the chord over SLOPE_COLUMNS columns on either
+    side, one-sided where the columns beyond have no surface (past a toe), 0 where neither has."""
+    lo = c
+    hi = c
+    for k in range(1, SLOPE_COLUMNS + 1):
+        if c - k >= 0 and stop[c - k] > 0.5 * NO_LEVEL and lo == c - k + 1:
+            lo = c - k
+        if c + k < P.ncol and stop[c + k] > 0.5 * NO_LEVEL and hi == c + k - 1:
+            hi = c + k
+    s = 0.0
+    if hi > lo and stop[c] > 0.5 * NO_LEVEL:
+        s = (stop[hi] - stop[lo]) / ((hi - lo) * P.l0)
+    return s
+
+
 @ti.func
 def overburden_floor(P: StepParams, stop: ti.template(), x, rho):
-    """The least yield pressure near the sand's surface: rho' |g| min(depth below the column's sand
-    surface, re_n), rho' the density less the pore fluid's where submerged. The first particle rows
-    have the low pressure of a free surface in WC-MPS (their number density is truncated), so without
-    it they have almost no strength and slide off a heap at any slope; deeper down the particle's own
-    (averaged) pressure rules."""
+    """The least yield pressure near the sand's surface: the pressure rho' |g| cos(theta) n of a layer
+    parallel to a surface of slope theta at the depth n = d cos(theta) normal to it (d the depth below
+    the column's sand surface), n capped at re_n; rho' the density less the pore fluid's where
+    submerged. The first particle rows have the low pressure of a free surface in WC-MPS (their number
+    density is truncated over re_n normal to the surface), so without it they have almost no strength
+    and slide off a heap at any slope; deeper down the particle's own (averaged) pressure rules. On a
+    flat surface it is rho' |g| min(d, re_n); the vertical overburden would make a slope's surface
+    rows 1 / cos^2(theta) too strong."""
     c = column(P, x)
-    d = ti.math.clamp(stop[c] - x.y, 0.0, P.re_n)
-    return rho * ti.max(-P.gravity.y, 0.0) * d
+    d = ti.max(stop[c] - x.y, 0.0)
+    s = surface_slope(P, stop, c)
+    cos_t = 1.0 / ti.sqrt(1.0 + s * s)
+    return rho * ti.max(-P.gravity.y, 0.0) * cos_t * ti.min(d * cos_t, P.re_n)
+
+
+@ti.kernel
+def floor_sample(pa: Arr, dt: float, stop: Arr, pts: VecArr, rho: float, out: Arr):
+    """overburden_floor at given points for a material of density ``rho`` (tests; not in the step loop)."""
+    P = step_params(pa, dt)
+    ti.loop_config(serialize=ti.static(serial_light()))
+    for k in range(pts.shape[0]):
+        out[k] = overburden_floor(P, stop, pts[k], rho)
