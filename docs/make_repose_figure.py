@@ -75,7 +75,9 @@ def section(summaries, spacing):
             "from pour to pour; docs/rheology.md has more pours and the heap under water (not yet at its "
             f"angle). Generated {datetime.date.today()}.\n\n![Angle of repose](figures/repose.png)\n\n"
             "| phi [deg] | flanks of the pours [deg] | mean [deg] | against phi [deg] | largest final speed [cm/s] |\n"
-            "|---|---|---|---|---|\n" + "\n".join(rows) + "\n")
+            "|---|---|---|---|---|\n" + "\n".join(rows) + "\n\n"
+            "Where a mean misses the target, docs/rheology.md says why (Validation, \"The surface floor on a "
+            "slope\").\n")
 
 
 def write(text):

@@ -123,11 +123,10 @@ def rheology_sections(out):
         "sqrt(H/g), about the 3 of the experiments (Lajeunesse et al. 2005) for a >= 2 and later below, "
         "and the deposits take longer to come to rest: single surface particles at zero pressure creep on near 1 % of sqrt(gH), and at a = 4 a "
         "surface avalanche runs down the upper flank after the front has stopped. Judged at 5 sqrt(H/g), "
-        "the a = 1 and 4 deposits still moved (1.7 and 2.3 %); docs/rheology.md has the history. Since "
-        "the hydrostatic start compresses the walls with the sand (2026-12-14; docs/method.md, Starting "
-        "and settling), a = 8 runs out -19.2 and -20.7 % in two runs, on the 20 % bound (-14.3 and -15.7 % "
-        "with the start's pressure shock at the walls, which weakened the column's base as it failed): a "
-        "shortfall of issue 4.\n")
+        "the a = 1 and 4 deposits still moved (1.7 and 2.3 %); docs/rheology.md has the history. Until "
+        "the surface floor was taken normal to the slope (2026-12-14; docs/rheology.md, \"The surface floor "
+        "on a slope\"), a = 8 ran out -19 to -21 %, on the 20 % bound; since, the a = 1 deposit's "
+        "surface particles still creep near the 1 % bound at the end: a shortfall of issue 4.\n")
     return "\n".join(parts)
 
 
