@@ -68,9 +68,10 @@ def test_settling_times_of_a_collapse_history():
 
 # Judged at 8 sqrt(H/g) (validation.COLLAPSE_END), by when every deposit has come to rest. Measured
 # 2026-12-14 at 10 across, with the surface floor normal to the slope (docs/rheology.md): runouts
-# -18.2, -17.6, +3.9, -15.4, -11.7 % for a = 0.5, 1, 2, 4, 8; every speed below 1 % of sqrt(gH) from
-# 4.8, 7.0, 6.4, 5.9 sqrt(H/g) on for a = 0.5, 2, 4, 8, but at a = 1 single surface particles still
-# creep at 1.10 % at the end (1.11 % in a second run, outputs every 1/47 of it, runout -18.1 %).
+# -18.2, -17.6, +3.9, -15.4, -11.7 % for a = 0.5, 1, 2, 4, 8 (a = 8: -16.5 % in a second run); every
+# speed below 1 % of sqrt(gH) from 4.8, 7.0, 6.4, 5.9 sqrt(H/g) on for a = 0.5, 2, 4, 8, but at a = 1
+# single surface particles still creep at 1.10 % at the end (1.11 % in a second run, outputs every
+# 1/47 of it, runout -18.1 %).
 # With the vertical overburden as the floor (until 2026-12-14) a = 8 ran out -19 to -21 % (bound
 # 20 %) and a = 1 came to rest (0.4 %).
 # Aspect ratios that do not yet hold, with the reason (strict xfail), and those within a few per cent
