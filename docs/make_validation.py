@@ -2,7 +2,9 @@
 at the bundled scenes' resolution and compares with the references.
 
     python docs/make_validation.py                  (about 15 minutes on two cores; needs matplotlib)
-    python docs/make_validation.py --only rheology  (the sand cases alone, about 15 minutes)
+    python docs/make_validation.py --only rheology  (the sand cases alone, about 45 minutes)
+    python docs/make_validation.py --only rheology --runs DIR   (keeps the runs in DIR; completed
+                                                     collapse runs there are measured, not run, again)
 
 The sand cases sit between the RHEOLOGY markers of the page, so either part is regenerated without
 the other.
@@ -81,34 +83,43 @@ def rheology_sections(out):
         "exact [mm/s] | measured [mm/s] | error |\n|---|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n\n"
         "The half-width error falls as the spacing does: at 40 and 80 particles across (l0 = 0.5 and 0.25 mm; 2026-12-13, the slow set runs 80) it is -3.5 / -7.6 % and -0.4 / -2.2 %, the plug speed -1.3 / -1.3 % and -1.8 / -2.6 %, the shear layers within 1.1 / 1.7 % of the parabola: within the issue's 5 % at both Bingham numbers at 80 across.\n")
 
-    results = []
-    for a in (0.5, 1.0, 2.0, 4.0, 8.0):
-        results.append(V.granular_collapse(out / f"collapse{a}", a, across=V.collapse_resolution(a)))
+    aspects = (0.5, 1.0, 2.0, 4.0, 8.0)
+    runs = {n: [V.granular_collapse(out / f"collapse{a:g}-{n}", a, across=n, reuse=True) for a in aspects]
+            for n in (V.COLLAPSE_COARSE, V.COLLAPSE_FINE)}
+    fine = runs[V.COLLAPSE_FINE]
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.6))
     aa = np.geomspace(0.4, 10, 100)
     ax1.loglog(aa, [V.lube_runout(x) for x in aa], "k-", label="Lube et al. 2005")
     ax1.fill_between(aa, [0.8 * V.lube_runout(x) for x in aa], [1.2 * V.lube_runout(x) for x in aa],
                      color="0.85", label="+-20 %")
-    ax1.loglog([r["aspect"] for r in results], [r["runout"] for r in results], "o", label="taichi-mps")
+    for (n, results), marker in zip(runs.items(), ("s", "o")):
+        ax1.loglog([r["aspect"] for r in results], [r["runout"] for r in results], marker,
+                   mfc="none" if marker == "s" else None, label=f"taichi-mps, {n} across")
     ax1.set_xlabel("a = H / L0")
     ax1.set_ylabel("(L - L0) / L0")
-    ax1.legend()
-    for r in results:
+    ax1.legend(fontsize=7)
+    for r in reversed(fine):            # the tallest first, so the smaller deposits lie on top
         p = r["position"] / 0.1
-        ax2.scatter(p[:, 0], p[:, 1], s=0.3, label=f"a = {r['aspect']:g}")
+        ax2.scatter(p[:, 0], p[:, 1], s=0.1, label=f"a = {r['aspect']:g}")
     ax2.set_xlabel("x / L0")
     ax2.set_ylabel("y / L0")
     ax2.set_aspect("equal")
+    ax2.set_title(f"deposits at {V.COLLAPSE_FINE} across", fontsize=8)
     ax2.legend(markerscale=10, fontsize=7)
     img = save(fig, "granular_collapse.png")
     rows = "\n".join(f"| {r['aspect']:g} | {r['across']} | {r['expected']:.2f} | {r['runout']:.2f} | {r['error']:+.0%} | "
                      f"{r['rest_ratio']:.2%} | {r['front_stop']:.1f} | "
                      f"{'not by the end' if np.isnan(r['rest_time']) else format(r['rest_time'], '.1f')} | "
-                     f"{r['steps']:,} | {r['wall_seconds']:.0f} s |" for r in results)
+                     f"{r['steps']:,} | {r['wall_seconds']:.0f} s |"
+                     for r in sorted((r for rs in runs.values() for r in rs), key=lambda r: (r["aspect"], r["across"])))
+    worst = max(fine, key=lambda r: abs(r["error"]))
+    moving = [r for r in fine if r["rest_ratio"] >= 0.01]
     parts.append(
         "## Granular column collapse\n\n`scenes/granular_collapse.toml`: a dry sand column (phi = 30 deg, "
         "mu_B = 0.1 Pa s, cap 10^4 Pa s, implicit viscous solve) of width L0 = 0.1 m and height a L0 against "
-        "the left wall of a no-slip floor, 10 particles across its smaller side, released at t = 0 and run "
+        f"the left wall of a no-slip floor, {V.COLLAPSE_FINE} particles across its smaller side "
+        f"(the slow set; the default suite runs a = 2 at {V.COLLAPSE_COARSE}, and the table has every case "
+        "at both), released at t = 0 and run "
         "to max(0.5 s, 8 sqrt(H/g)). Reference: the runout law of 2-D collapses, (L - L0)/L0 = 1.2 a for "
         "a < 2.3 and 1.9 a^(2/3) above (Lube et al. 2005; the same law in the quasi-2D channel of Lajeunesse "
         "et al. 2005). L is the edge of the contiguous deposit. The deposit must come to rest: the largest "
@@ -118,15 +129,21 @@ def rheology_sections(out):
         f"![Granular collapse]({img})\n\n| a | particles across | (L - L0)/L0 law | measured | error | "
         "final speed / sqrt(gH) | front stops | at rest | steps | wall time |\n"
         "|---|---|---|---|---|---|---|---|---|---|\n" + rows + "\n\n"
-        "One run is one sample: runs that differ only at round-off (other output times) gave a = 4 "
-        "runouts from -4 to -14 %, and rest times of 5.0 and 7.1 sqrt(H/g). The fronts stop at 2.4-4.5 "
-        "sqrt(H/g), about the 3 of the experiments (Lajeunesse et al. 2005) for a >= 2 and later below, "
-        "and the deposits take longer to come to rest: single surface particles at zero pressure creep on near 1 % of sqrt(gH), and at a = 4 a "
-        "surface avalanche runs down the upper flank after the front has stopped. Judged at 5 sqrt(H/g), "
-        "the a = 1 and 4 deposits still moved (1.7 and 2.3 %); docs/rheology.md has the history. Until "
-        "the surface floor was taken normal to the slope (2026-12-14; docs/rheology.md, \"The surface floor "
-        "on a slope\"), a = 8 ran out -19 to -21 %, on the 20 % bound; since, the a = 1 deposit's "
-        "surface particles still creep near the 1 % bound at the end: a shortfall of issue 4.\n")
+        f"At {V.COLLAPSE_FINE} across every runout is within {abs(worst['error']):.1%} of the law "
+        f"(the largest error at a = {worst['aspect']:g}); at {V.COLLAPSE_COARSE} across the columns "
+        "run out shorter, and a = 1 at 40 across runs out +18 % (docs/rheology.md): the runouts grow "
+        "with the resolution and are not yet converged. "
+        + (f"Not at rest at the end: a = {', '.join(format(r['aspect'], 'g') for r in moving)}, "
+           f"at {', '.join(format(r['rest_ratio'], '.2%') for r in moving)} of sqrt(gH) (bound 1 %), "
+           "a shortfall of issue 4 (docs/rheology.md, which has other runs of the same cases). " if moving
+           else "Every deposit is at rest at the end. ")
+        + "Wall times are as run on two cores, most of them beside another run. "
+        + "One run is one sample: runs that differ only at round-off (other output times) gave a = 4 "
+        "runouts from -4 to -14 % at 10 across, and rest times of 5.0 and 7.1 sqrt(H/g). The fronts stop "
+        "at 2.5-4.5 sqrt(H/g), about the 3 of the experiments (Lajeunesse et al. 2005), and the deposits "
+        "take longer to come to rest: surface particles creep on near 1 % of sqrt(gH), and surface "
+        "avalanches may run down the upper flank after the front has stopped; docs/rheology.md has the "
+        "history.\n")
     return "\n".join(parts)
 
 
@@ -143,7 +160,10 @@ def write_rheology(out):
 
 
 def main():
-    out = Path(tempfile.mkdtemp(prefix="validation-"))
+    # --runs DIR keeps the sand runs in DIR, and a later call measures completed collapse runs there
+    # again instead of running them (the 20-across ones take half an hour on two cores)
+    out = (Path(sys.argv[sys.argv.index("--runs") + 1]) if "--runs" in sys.argv
+           else Path(tempfile.mkdtemp(prefix="validation-")))
     if "--only" in sys.argv and sys.argv[sys.argv.index("--only") + 1] == "rheology":
         return write_rheology(out)
     old = (ROOT / "docs" / "validation.md").read_text() if (ROOT / "docs" / "validation.md").exists() else ""

@@ -302,9 +302,17 @@ def settling_times(times, fronts, speeds, front_tolerance, rest_speed):
 
 
 COLLAPSE_END = 8.0      # of sqrt(H/g): when a collapse is judged (see granular_collapse)
+# Particles across the smaller side of a collapsing column. COLLAPSE_COARSE: the default suite's run
+# (a = 2). COLLAPSE_FINE: the slow set's and the documented cases (the tallest column, a = 8, is then
+# 160 particles tall, 3200 in all, about 20 minutes on two cores). At 10 across a = 0.5, 1 and 4 ran out
+# 15-18 % short, at 20 every case is within 13 % (docs/validation.md has both), and a = 1 at 40 ran out
+# +18 %: the runouts grow with the resolution, not yet converged (docs/rheology.md).
+COLLAPSE_COARSE = 10
+COLLAPSE_FINE = 20
 
 
-def granular_collapse(out_dir, aspect, overrides=(), width=0.1, across=10, end=COLLAPSE_END):
+def granular_collapse(out_dir, aspect, overrides=(), width=0.1, across=COLLAPSE_COARSE, end=COLLAPSE_END,
+                      reuse=False):
     """Collapse of a dry sand column of width L0 = ``width`` and height a L0 against the left wall of
     scenes/granular_collapse.toml, with ``across`` particles over the smaller of the two: measured
     runout (L - L0)/L0 (the edge of the contiguous deposit) against lube_runout, and the largest
@@ -313,11 +321,13 @@ def granular_collapse(out_dir, aspect, overrides=(), width=0.1, across=10, end=C
     The run lasts max(0.5 s, ``end`` sqrt(H/g)), end = COLLAPSE_END by default: long enough for the
     deposit to come to rest. The fronts stop by 2.4-4.5 sqrt(H/g) (the experiments: about 3), but the
     last surface particles creep on for longer, and a surface avalanche may run down the upper flank
-    after the front has stopped (at a = 4 one starts at about 3 sqrt(H/g)): at 10 particles across
-    every speed is below 1 % of sqrt(gH) from 3.2-7.1 sqrt(H/g) on (docs/rheology.md). ``front_stop``
+    after the front has stopped (at a = 4 one starts at about 3 sqrt(H/g)): at 20 particles across
+    every speed is below 1 % of sqrt(gH) from 4.6-7.4 sqrt(H/g) on where a deposit comes to rest
+    (docs/rheology.md). ``front_stop``
     and ``rest_time`` (in sqrt(H/g), from the snapshots) say when the front came within half a
     spacing of its final place and when every speed fell below 1 % of sqrt(gH) for good (nan if not
-    by the end)."""
+    by the end). With ``reuse``, a completed run already in out_dir (of the same case: the caller's
+    responsibility) is measured again instead of being run."""
     height = aspect * width
     g = 9.81
     tau = math.sqrt(height / g)
@@ -325,7 +335,11 @@ def granular_collapse(out_dir, aspect, overrides=(), width=0.1, across=10, end=C
     ov = [f"scene.spacing={min(width, height) / across:.6g}", f"fluids.0.max=[{width}, {height}]", f"walls.0.max=[{max(1.2, width * (2.5 + lube_runout(aspect)))}, "
           f"{1.1 * height}]", f"scene.end_time={end:.4g}", f"output.every={end / 50:.4g}",
           "output.snapshots=true"] + list(overrides)
-    scene, out = run("granular_collapse", out_dir, ov)
+    if reuse and completed(out_dir):
+        from .scene.load import load_scene
+        scene, out = load_scene(SCENES / "granular_collapse.toml", ov), Path(out_dir)
+    else:
+        scene, out = run("granular_collapse", out_dir, ov)
     z = np.load(out / "final.npz")
     pos, vel = z["position"], z["velocity"]
     front = body_front(pos, scene.spacing)
@@ -459,7 +473,7 @@ def repose_runs(out_dir, friction_angle, scene_name="sand_heap", overrides=(), s
     runs = []
     for k, dx in enumerate(shifts):
         out = Path(out_dir) / f"run{k}"
-        if reuse and (out / "run.json").exists() and json_load(out / "run.json").get("status") == "completed":
+        if reuse and completed(out):
             runs.append(heap_measure(out, scene.spacing, friction_angle))
         else:
             runs.append(repose(out, friction_angle, scene_name,
@@ -504,10 +518,10 @@ def slope_slump(out_dir, friction_angle, submerged=True, excess=5.0, scene_name=
     return r
 
 
-def collapse_resolution(aspect):
-    """Particles across the smaller side in the documented collapse cases: 10 (the tallest column is
-    then 80 particles tall; finer runs are for the slow set's future)."""
-    return 10
+def completed(out_dir):
+    """Whether out_dir holds a run that completed (its run.json says so)."""
+    info = Path(out_dir) / "run.json"
+    return info.exists() and json_load(info).get("status") == "completed"
 
 
 def json_load(path):

@@ -67,18 +67,19 @@ def test_settling_times_of_a_collapse_history():
 
 
 # Judged at 8 sqrt(H/g) (validation.COLLAPSE_END), by when every deposit has come to rest. Measured
-# 2026-12-14 at 10 across, with the surface floor normal to the slope (docs/rheology.md): runouts
-# -18.2, -17.6, +3.9, -15.4, -11.7 % for a = 0.5, 1, 2, 4, 8 (a = 8: -16.5 % in a second run); every
-# speed below 1 % of sqrt(gH) from 4.8, 7.0, 6.4, 5.9 sqrt(H/g) on for a = 0.5, 2, 4, 8, but at a = 1
-# single surface particles still creep at 1.10 % at the end (1.11 % in a second run, outputs every
-# 1/47 of it, runout -18.1 %).
-# With the vertical overburden as the floor (until 2026-12-14) a = 8 ran out -19 to -21 % (bound
-# 20 %) and a = 1 came to rest (0.4 %).
+# 2026-12-14 at 20 across (validation.COLLAPSE_FINE): runouts -1.3, +12.5, +8.3, -8.0, -3.4 % for
+# a = 0.5, 1, 2, 4, 8, every speed below 1 % of sqrt(gH) from 6.1, 5.6, 7.4, 4.6 sqrt(H/g) on for
+# a = 0.5, 2, 4, 8; at a = 1 (this test's run) a patch of the upper flank, 50 particles, which had
+# slowed to 2.4 mm/s, slides again from 0.78 s and moves at 1.52 % at the end. Two more a = 1 runs,
+# outputs every 1/47 and 1/53 of the run: +5.0 and +4.7 %, at rest (0.52 and 0.43 %). At 10 across the
+# runouts were -18.2, -17.6, +3.9, -15.4, -11.7 % and a = 1's summit particles crept at 1.10 %
+# (docs/validation.md has both resolutions).
 # Aspect ratios that do not yet hold, with the reason (strict xfail), and those within a few per cent
 # of a bound, where a run may land on either side (not strict).
-COLLAPSE_SHORTFALLS = {1.0: "issue 4: single surface particles of the a = 1 deposit still creep at 1.1 % of "
-                            "sqrt(gH) at 8 sqrt(H/g) (bound 1 %; docs/rheology.md)"}
-COLLAPSE_AT_TOLERANCE = set()
+COLLAPSE_SHORTFALLS = {1.0: "issue 4: on the bound: in one of three a = 1 runs a patch of the upper flank "
+                            "slides again after it had slowed, at 1.5 % of sqrt(gH) at 8 sqrt(H/g) (bound "
+                            "1 %); the other two are at rest (docs/rheology.md)"}
+COLLAPSE_AT_TOLERANCE = {1.0}
 
 
 def with_shortfalls(values, shortfalls, at_tolerance=(), raises=None):
@@ -94,8 +95,9 @@ def with_shortfalls(values, shortfalls, at_tolerance=(), raises=None):
                                                    COLLAPSE_AT_TOLERANCE))
 def test_granular_collapse_aspect_ratios(ti_session, tmp_path, aspect):
     """The aspect ratios of Lajeunesse et al. (2005) and Lube et al. (2005), at the documented
-    resolution (validation.collapse_resolution)."""
-    r = V.granular_collapse(tmp_path, aspect, across=V.collapse_resolution(aspect))
+    resolution (validation.COLLAPSE_FINE, 20 across: 2, 1, 3, 7 and 20 minutes for a = 0.5 to 8 on two
+    cores)."""
+    r = V.granular_collapse(tmp_path, aspect, across=V.COLLAPSE_FINE)
     assert abs(r["error"]) < 0.20, f"runout {r['runout']:.2f} against {r['expected']:.2f}"
     assert r["rest_ratio"] < 0.01, f"still moving at {r['rest_ratio']:.1%} of sqrt(gH)"
 
