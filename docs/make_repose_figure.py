@@ -1,11 +1,14 @@
 """Angle of repose section of docs/validation.md ("## Angle of repose") and its figure: the pours of
-taichi_mps.validation.repose_runs (scenes/sand_heap.toml at its own 5 mm, two inlets a micrometre
-apart) for phi = 25 and 35 deg, measured as the slow test measures them.
+taichi_mps.validation.repose_runs (scenes/sand_heap.toml, two inlets a micrometre apart) for phi = 25
+and 35 deg at the scene's own 5 mm (the slow test's) and at FINER, half of it, measured as the slow
+test measures them.
 
-    python docs/make_repose_figure.py [--runs DIR]     (3-6 minutes a pour, four pours; needs matplotlib)
+    python docs/make_repose_figure.py [--runs DIR]     (needs matplotlib; eight pours: 3-6 minutes a
+                                                        pour at 5 mm, 12 at 2.5 mm, on two cores)
 
-Pours already completed in DIR (DIR/phi25/run0, ...) are measured again, not re-run, so an
-interrupted study resumes. The section replaces the page's "## Angle of repose" section, or is appended.
+Pours already completed in DIR (DIR/5mm/phi25/run0, DIR/2.5mm/phi25/run0, ...) are measured again, not
+re-run, so an interrupted study resumes. The section replaces the page's "## Angle of repose" section,
+or is appended.
 """
 import argparse
 import datetime
@@ -24,15 +27,25 @@ ANGLES = (25.0, 35.0)
 TITLE = "## Angle of repose"
 
 
-def pours(runs_dir, phi):
-    """The repose results of the pours for one friction angle, running those not yet completed."""
+FINER = 0.0025          # m: the resolution check, half the scene's own spacing (about 1600 particles)
+
+
+def spacings():
+    """The scene's own spacing (the slow test's) first, then FINER."""
     from taichi_mps import validation as V
     from taichi_mps.scene.load import load_scene
-    spacing = load_scene(V.SCENES / "sand_heap.toml").spacing
-    return V.repose_runs(Path(runs_dir) / f"phi{phi:g}", phi, reuse=True), spacing
+    return load_scene(V.SCENES / "sand_heap.toml").spacing, FINER
 
 
-def plot(summaries, path):
+def pours(runs_dir, phi, spacing):
+    """The repose results of the pours for one friction angle at one spacing, running those not yet
+    completed."""
+    from taichi_mps import validation as V
+    return V.repose_runs(Path(runs_dir) / f"{spacing * 1000:g}mm" / f"phi{phi:g}", phi,
+                         overrides=[f"scene.spacing={spacing:g}"], reuse=True)
+
+
+def plot(summaries, path, spacing):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -47,7 +60,8 @@ def plot(summaries, path):
         x_mid = np.median(p[:, 0]) * 100
         run = top / np.tan(np.radians(phi))
         ax.plot([x_mid - run, x_mid, x_mid + run], [0, top, 0], "k--", lw=1, label=f"{phi:g} deg")
-        ax.set_title(f"phi = {phi:g} deg: flanks {s['angle']:.1f} deg on average")
+        ax.set_title(f"phi = {phi:g} deg, l0 = {spacing * 1000:g} mm: flanks {s['angle']:.1f} deg on average",
+                     fontsize=9)
         ax.set_xlabel("x [cm]")
         ax.set_aspect("equal")
         ax.legend(fontsize=7, loc="upper right")
@@ -58,15 +72,20 @@ def plot(summaries, path):
     plt.close(fig)
 
 
-def section(summaries, spacing):
+def section(results):
+    """``results``: {spacing: {phi: repose_runs summary}}, the slow test's spacing first."""
     rows = []
-    for phi, s in summaries.items():
-        flanks = ", ".join(f"{r['left']:.1f} / {r['right']:.1f}" for r in s["runs"])
-        speed = max(r["max_speed"] for r in s["runs"])
-        rows.append(f"| {phi:g} | {flanks} | {s['angle']:.1f} | {s['error_deg']:+.1f} | {speed * 100:.2f} |")
+    for spacing, summaries in results.items():
+        for phi, s in summaries.items():
+            flanks = ", ".join(f"{r['left']:.1f} / {r['right']:.1f}" for r in s["runs"])
+            speed = max(r["max_speed"] for r in s["runs"])
+            rows.append(f"| {phi:g} | {spacing * 1000:g} | {len(s['runs'][0]['position'])} | {flanks} | "
+                        f"{s['angle']:.1f} | {s['error_deg']:+.1f} | {speed * 100:.2f} |")
+    own, finer = results
     return (f"{TITLE}\n\n`scenes/sand_heap.toml`: dry sand poured at 0.1 m/s from a 4 cm inlet 12 cm above the "
-            f"floor, at the scene's own spacing l0 = {spacing * 1000:g} mm (about 400 particles, the heap 5.5-7 cm "
-            "high), run to 1 s after the pour stops. Reference: the angle of repose of this model's sand, its "
+            f"floor, at the scene's own spacing l0 = {own * 1000:g} mm (the slow test's; the figure) and, as a "
+            f"check of the resolution, at {finer * 1000:g} mm, the heap 5.5-7 cm "
+            "high, run to 1 s after the pour stops. Reference: the angle of repose of this model's sand, its "
             "friction angle phi (docs/rheology.md). Measured as the slow test measures it "
             "(`validation.repose_runs`): two pours whose inlets differ by 1 um, each flank of the heap's "
             "contiguous body (grains resting apart from it left out) fitted from the toe (10 % of the "
@@ -74,10 +93,11 @@ def section(summaries, spacing):
             "four flanks against phi. Target (issue 4): within 3 degrees. A single flank scatters by 2-3 deg "
             "from pour to pour; docs/rheology.md has more pours and the heap under water (not yet at its "
             f"angle). Generated {datetime.date.today()}.\n\n![Angle of repose](figures/repose.png)\n\n"
-            "| phi [deg] | flanks of the pours [deg] | mean [deg] | against phi [deg] | largest final speed [cm/s] |\n"
-            "|---|---|---|---|---|\n" + "\n".join(rows) + "\n\n"
-            "Where a mean misses the target, docs/rheology.md says why (Validation, \"The surface floor on a "
-            "slope\").\n")
+            "| phi [deg] | l0 [mm] | particles | flanks of the pours [deg] | mean [deg] | against phi [deg] | "
+            "largest final speed [cm/s] |\n"
+            "|---|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n\n"
+            "Where a mean misses the target, docs/rheology.md says what is known of why (Validation: \"Angle "
+            "of repose\" and \"The surface floor on a slope\").\n")
 
 
 def write(text):
@@ -100,12 +120,13 @@ def main():
     ap.add_argument("--runs", default=None, help="folder of the pours (kept; default: a new temporary one)")
     args = ap.parse_args()
     runs_dir = Path(args.runs) if args.runs else Path(tempfile.mkdtemp(prefix="repose-"))
-    summaries = {}
-    for phi in ANGLES:
-        summaries[phi], spacing = pours(runs_dir, phi)
-    plot(summaries, FIG / "repose.png")
-    write(section(summaries, spacing))
-    print(json.dumps({f"{phi:g}": {"flanks": s["flanks"], "angle": s["angle"]} for phi, s in summaries.items()}))
+    results = {spacing: {phi: pours(runs_dir, phi, spacing) for phi in ANGLES} for spacing in spacings()}
+    own = next(iter(results))                                     # the scene's own spacing
+    plot(results[own], FIG / "repose.png", own)
+    write(section(results))
+    print(json.dumps({f"{spacing * 1000:g} mm": {f"{phi:g}": {"flanks": s["flanks"], "angle": s["angle"]}
+                                                for phi, s in summaries.items()}
+                      for spacing, summaries in results.items()}))
 
 
 if __name__ == "__main__":

@@ -203,7 +203,9 @@ def test_the_heap_is_its_contiguous_body():
 # 2026-12-14, with the surface floor normal to the slope: phi = 25 stands at 24.2 deg (flanks 22.7 / 26.3,
 # 20.5 / 27.3), phi = 35 at 31.6 (31.0 / 32.2, 32.0 / 31.1), 0.4 deg outside the bound; two more pours
 # (inlets 2 and 3 um off) gave 31.5 / 35.2 and 36.1 / 34.2, a mean of 34.2: the four pours average 32.9.
-# With the vertical overburden as the floor 22.6 and 36.9 (docs/rheology.md).
+# With the vertical overburden as the floor 22.6 and 36.9 (docs/rheology.md). At 2.5 mm the same pours
+# stand at 21.1 (phi = 25, outside the bound) and 33.4 (phi = 35): the finer spacing moves the shortfall
+# from one angle to the other, so the test stays at the scene's 5 mm (docs/make_repose_figure.py).
 REPOSE_SHORTFALLS = {35.0: "issue 4: on the bound: the phi = 35 heap's two pours stand at 31.6 deg on average "
                            "(bound 32), two others at 34.2: its flank avalanches run past phi, as the dry "
                            "slump does (docs/rheology.md)"}
