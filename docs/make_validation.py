@@ -114,6 +114,7 @@ def rheology_sections(out):
                      for r in sorted((r for rs in runs.values() for r in rs), key=lambda r: (r["aspect"], r["across"])))
     worst = max(fine, key=lambda r: abs(r["error"]))
     moving = [r for r in fine if r["rest_ratio"] >= 0.01]
+    stops = [r["front_stop"] for rs in runs.values() for r in rs]
     parts.append(
         "## Granular column collapse\n\n`scenes/granular_collapse.toml`: a dry sand column (phi = 30 deg, "
         "mu_B = 0.1 Pa s, cap 10^4 Pa s, implicit viscous solve) of width L0 = 0.1 m and height a L0 against "
@@ -140,7 +141,8 @@ def rheology_sections(out):
         + "Wall times are as run on two cores, most of them beside another run. "
         + "One run is one sample: runs that differ only at round-off (other output times) gave a = 4 "
         "runouts from -4 to -14 % at 10 across, and rest times of 5.0 and 7.1 sqrt(H/g). The fronts stop "
-        "at 2.5-4.5 sqrt(H/g), about the 3 of the experiments (Lajeunesse et al. 2005), and the deposits "
+        f"at {min(stops):.1f}-{max(stops):.1f} sqrt(H/g), about the 3 of the experiments (Lajeunesse et al. "
+        "2005), and the deposits "
         "take longer to come to rest: surface particles creep on near 1 % of sqrt(gH), and surface "
         "avalanches may run down the upper flank after the front has stopped; docs/rheology.md has the "
         "history.\n")
