@@ -10,7 +10,6 @@ for the ten cases). Runs already completed in DIR are kept, so an interrupted st
 page and its figures are written from the runs.
 """
 import argparse
-import json
 import os
 import subprocess
 import sys
@@ -19,6 +18,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+
+from taichi_mps.validation import completed  # noqa: E402  (a run folder whose run.json says completed)
+
 SCENE = ROOT / "scenes" / "sand_discharge.toml"
 SPACING = 0.01          # the scene's own spacing: the study runs the bundled scene as it is
 STUDY = ["output.snapshots=true"]
@@ -37,13 +39,6 @@ CASES = [
     ("newtonian", "newtonian", ['materials.sand.rheology="newtonian"']),
 ]
 ONE_CORE = {"TI_CPU_MAX_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
-
-
-def completed(out):
-    try:
-        return json.loads((out / "run.json").read_text())["status"] == "completed"
-    except (OSError, ValueError, KeyError):
-        return False
 
 
 def run_case(runs, case, items):

@@ -519,9 +519,11 @@ def slope_slump(out_dir, friction_angle, submerged=True, excess=5.0, scene_name=
 
 
 def completed(out_dir):
-    """Whether out_dir holds a run that completed (its run.json says so)."""
-    info = Path(out_dir) / "run.json"
-    return info.exists() and json_load(info).get("status") == "completed"
+    """Whether out_dir holds a run that completed (its run.json says so; missing or unreadable: no)."""
+    try:
+        return json_load(Path(out_dir) / "run.json").get("status") == "completed"
+    except (OSError, ValueError):
+        return False
 
 
 def json_load(path):
