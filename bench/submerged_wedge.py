@@ -1,5 +1,5 @@
-"""Why a steep sand wedge stands under water (issue 4, docs/rheology.md "What holds it"): the 55 deg
-wedge of the slow test test_steep_submerged_wedge_slumps_below_phi_plus_three (phi = 30, a 12 cm base,
+"""Why a steep sand wedge stands under water (issue 4, docs/rheology-investigations.md, "What holds it"):
+the 55 deg wedge of the slow test test_steep_submerged_wedge_slumps_below_phi_plus_three (phi = 30, a 12 cm base,
 scenes/sand_slope_underwater.toml at 5 mm), run to 1 s under water, with a light ambient fluid and in
 air, and what its final state says:
 

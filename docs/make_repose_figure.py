@@ -91,12 +91,13 @@ def section(results):
             "contiguous body (grains resting apart from it left out) fitted from the toe (10 % of the "
             "summit's height) up to the first column that reaches 70 % of it, and the mean of the "
             "four flanks against phi. Target (issue 4): within 3 degrees. A single flank scatters by 2-3 deg "
-            "from pour to pour; docs/rheology.md has more pours and the heap under water (not yet at its "
+            "from pour to pour; docs/rheology-investigations.md has more pours and the heap under water "
+            "(not yet at its "
             f"angle). Generated {datetime.date.today()}.\n\n![Angle of repose](figures/repose.png)\n\n"
             "| phi [deg] | l0 [mm] | particles | flanks of the pours [deg] | mean [deg] | against phi [deg] | "
             "largest final speed [cm/s] |\n"
             "|---|---|---|---|---|---|---|\n" + "\n".join(rows) + "\n\n"
-            "Where a mean misses the target, docs/rheology.md says what is known of why (Validation: \"Angle "
+            "Where a mean misses the target, docs/rheology-investigations.md says what is known of why (\"Angle "
             "of repose\" and \"The surface floor on a slope\").\n")
 
 

@@ -132,11 +132,12 @@ def rheology_sections(out):
         "|---|---|---|---|---|---|---|---|---|---|\n" + rows + "\n\n"
         f"At {V.COLLAPSE_FINE} across every runout is within {abs(worst['error']):.1%} of the law "
         f"(the largest error at a = {worst['aspect']:g}); at {V.COLLAPSE_COARSE} across the columns "
-        "run out shorter, and a = 1 at 40 across runs out +18 % (docs/rheology.md): the runouts grow "
+        "run out shorter, and a = 1 at 40 across runs out +18 % (docs/rheology-investigations.md): the runouts grow "
         "with the resolution and are not yet converged. "
         + (f"Not at rest at the end: a = {', '.join(format(r['aspect'], 'g') for r in moving)}, "
            f"at {', '.join(format(r['rest_ratio'], '.2%') for r in moving)} of sqrt(gH) (bound 1 %), "
-           "a shortfall of issue 4 (docs/rheology.md, which has other runs of the same cases). " if moving
+           "a shortfall of issue 4 (docs/rheology-investigations.md, which has other runs of the same "
+           "cases). " if moving
            else "Every deposit is at rest at the end. ")
         + "Wall times are as run on two cores, most of them beside another run. "
         + "One run is one sample: runs that differ only at round-off (other output times) gave a = 4 "
@@ -144,7 +145,7 @@ def rheology_sections(out):
         f"at {min(stops):.1f}-{max(stops):.1f} sqrt(H/g), about the 3 of the experiments (Lajeunesse et al. "
         "2005), and the deposits "
         "take longer to come to rest: surface particles creep on near 1 % of sqrt(gH), and surface "
-        "avalanches may run down the upper flank after the front has stopped; docs/rheology.md has the "
+        "avalanches may run down the upper flank after the front has stopped; docs/rheology-investigations.md has the "
         "history.\n")
     return "\n".join(parts)
 
