@@ -101,12 +101,14 @@ def section(results):
             "of repose\" and \"The surface floor on a slope\").\n")
 
 
-def write(text):
+def write(text, title=TITLE):
+    """Replace the page's section headed ``title`` (up to the next section or marker) by ``text``, or
+    append it; docs/make_incline_figure.py writes its section with it too."""
     page = PAGE.read_text()
-    if TITLE in page:
-        start = page.index(TITLE)
-        nxt = page.find("\n## ", start + len(TITLE))
-        end_marker = page.find("\n<!--", start + len(TITLE))
+    if title in page:
+        start = page.index(title)
+        nxt = page.find("\n## ", start + len(title))
+        end_marker = page.find("\n<!--", start + len(title))
         ends = [e for e in (nxt, end_marker) if e >= 0]
         end = min(ends) + 1 if ends else len(page)
         rest = page[end:].lstrip("\n")

@@ -182,9 +182,9 @@ class Simulation:
             pore_pressure.sand_surface(A, dt, nw, n, s.pos, s.mat, s.mat_kind, s.mat_rho, s.p, self.water_top,
                                        self.sand_top)
         step.corrector(g.info, A, dt, nw, n, L.nbr, L.first, s.pos, s.vel, s.acc, s.mat, s.mat_rho, s.p, s.q,
-                       s.dvel, s.mu, s.mat_kind, s.mat_mu, s.mat_coh, s.mat_tan, s.mat_cap, self.water_top,
-                       s.wnear, s.wall_normal, s.wall_depth, self.sand_top, s.stats, s.lap, s.lap_next,
-                       s.slip, self.fused, self.uniform_viscosity)
+                       s.dvel, s.mu, s.mat_kind, s.mat_mu, s.mat_coh, s.mat_tan, s.mat_cap, s.mat_inertial,
+                       self.water_top, s.wnear, s.wall_normal, s.wall_depth, self.sand_top, s.stats, s.lap,
+                       s.lap_next, s.slip, self.fused, self.uniform_viscosity)
         if self.fused:
             s.lap, s.lap_next = s.lap_next, s.lap
         st = s.stats

@@ -13,8 +13,9 @@ SCENES = Path(__file__).resolve().parent.parent / "scenes"
 REFERENCE = Path(__file__).resolve().parent.parent.parent / "shared" / "reference"
 
 
-def run(scene_name, out_dir, overrides=()):
-    """Run a bundled scene (no video) into out_dir; returns (scene, out_dir)."""
+def run(scene_name, out_dir, overrides=(), prepare=None):
+    """Run a bundled scene (no video) into out_dir; returns (scene, out_dir). ``prepare(scene,
+    particles)``, if given, may set the built particles' initial state (an analytical velocity field)."""
     from .cli import init_taichi
     from .scene.build import build_particles
     from .scene.load import load_scene
@@ -22,6 +23,8 @@ def run(scene_name, out_dir, overrides=()):
     init_taichi("cpu", scene.solver["precision"])
     from .runner import run_scene
     particles = build_particles(scene)
+    if prepare is not None:
+        prepare(scene, particles)
     code = run_scene(scene, particles, out_dir, video=False, quiet=True)
     if code != 0:
         raise RuntimeError(f"{scene_name} ended with exit code {code}")
@@ -280,6 +283,61 @@ def bingham_channel(out_dir, overrides=()):
             "plug_speed_error": fit_up / u_plug - 1.0,
             "plug_rigidity": float(u[inside].std() / u_plug) if inside.any() else math.nan,
             "s": s, "u": u, "rho_g": rho * g, "mu_b": mu_b}
+
+
+def bagnold_velocity(y, depth, theta, m, g):
+    """Steady uniform flow of a mu(I) material (rheology.py, mu_B = c = 0) down a no-slip incline at
+    theta: mu(I) = tan(theta) at every depth, so I = I0 (tan theta - tan phi) / (tan phi + delta_mu -
+    tan theta), and u(y) = (2/3) (I / d) sqrt(rho g cos(theta) / rho_g) (H^1.5 - (H - y)^1.5)
+    (Bagnold's profile; GDR MiDi 2004). ``m``: the material's scene table."""
+    if not m.get("grain_size"):
+        raise ValueError("Bagnold's profile needs the mu(I) law: a grain_size > 0")
+    t, mu_s, rise = math.tan(theta), math.tan(math.radians(m["friction_angle"])), m["friction_rise"]
+    if not mu_s < t < mu_s + rise:
+        raise ValueError("no steady flow: the incline must lie between the static and the largest friction")
+    inertial = m["inertial_number_scale"] * (t - mu_s) / (mu_s + rise - t)
+    scale = 2.0 / 3.0 * inertial / m["grain_size"] * math.sqrt(m["density"] * g * math.cos(theta) /
+                                                                 m["grain_density"])
+    return scale * (depth ** 1.5 - np.clip(depth - np.asarray(y, float), 0.0, None) ** 1.5)
+
+
+INCLINE_WINDOW = 0.4    # the last fraction of the run over which the incline's profile is averaged
+
+
+def granular_incline(out_dir, overrides=()):
+    """Bagnold flow down an incline (scenes/granular_incline.toml): the layer starts at the analytical
+    profile (bagnold_velocity) and must keep it. A layer whose stress differs from mu(I) p by a
+    fraction e of the basal stress changes its mean speed by about e g sin(theta) per second, so the
+    drift over the run measures the rheology: without the rise of friction with I the layer
+    accelerates at g (sin theta - cos theta tan phi), 0.9 m/s^2 here. Returns the profile averaged in
+    depth bins over the last INCLINE_WINDOW of the run, the analytical one at the layer's depth after
+    the hydrostatic start, and their difference relative to the analytical surface speed."""
+    def start(scene, particles):
+        gx, gy = scene.gravity
+        f = scene.fluids[0]
+        particles.velocity[:, 0] = bagnold_velocity(particles.position[:, 1] - f["min"][1],
+                                                    f["max"][1] - f["min"][1], math.atan2(gx, -gy),
+                                                    scene.materials[f["material"]], math.hypot(gx, gy))
+    scene, out = run("granular_incline", out_dir, overrides, prepare=start)
+    gx, gy = scene.gravity
+    theta, g, l0 = math.atan2(gx, -gy), math.hypot(gx, gy), scene.spacing
+    f = scene.fluids[0]
+    m = scene.materials[f["material"]]
+    snaps = [z for z in snapshots(out)]
+    t_end = float(snaps[-1]["time"])
+    late = [z for z in snaps if float(z["time"]) >= (1.0 - INCLINE_WINDOW) * t_end]
+    base = f["min"][1]
+    depth = float(np.mean([z["position"][:, 1].max() for z in late])) - base + 0.5 * l0
+    edges = base + np.linspace(0.0, depth, 11)
+    y = 0.5 * (edges[:-1] + edges[1:])
+    u = np.mean([[z["velocity"][(z["position"][:, 1] >= a) & (z["position"][:, 1] < b), 0].mean()
+                  for a, b in zip(edges[:-1], edges[1:])] for z in late], axis=0)
+    exact = bagnold_velocity(y - base, depth, theta, m, g)
+    surface = float(bagnold_velocity(depth, depth, theta, m, g))
+    return {"y": y - base, "u": u, "exact": exact, "depth": depth, "surface_speed": surface, "material": m,
+            "theta": theta, "g": g,
+            "rms_error": float(np.sqrt(np.mean((u - exact) ** 2)) / surface),
+            "surface_error": float(u[-1] / exact[-1] - 1.0), "time": t_end}
 
 
 def lube_runout(a):

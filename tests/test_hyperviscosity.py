@@ -132,8 +132,8 @@ def test_the_fused_pass_adds_the_predictors_viscous_term(ti_session):
         s.vel.from_numpy(start[1])
         s.lap_next.from_numpy(np.zeros_like(lap_old))
         step.corrector(g.info, A, dt, nw, n, L.nbr, L.first, s.pos, s.vel, s.acc, s.mat, s.mat_rho, s.p, s.q,
-                       s.dvel, s.mu, s.mat_kind, s.mat_mu, s.mat_coh, s.mat_tan, s.mat_cap, sim.water_top,
-                       s.wnear, s.wall_normal, s.wall_depth, sim.sand_top, s.stats, s.lap, s.lap_next,
+                       s.dvel, s.mu, s.mat_kind, s.mat_mu, s.mat_coh, s.mat_tan, s.mat_cap, s.mat_inertial,
+                       sim.water_top, s.wnear, s.wall_normal, s.wall_depth, sim.sand_top, s.stats, s.lap, s.lap_next,
                        s.slip, fused, uniform)
         dvel.append(s.dvel.to_numpy()[nw:n].astype(float))
     scale = np.abs(visc).max()

@@ -106,6 +106,7 @@ class ParticleState:
         self.mat_rho, self.mat_mu = ti.ndarray(real, k), ti.ndarray(real, k)
         self.mat_coh, self.mat_tan, self.mat_cap = ti.ndarray(real, k), ti.ndarray(real, k), ti.ndarray(real, k)
         self.mat_kind = ti.ndarray(ti.i32, k)
+        self.mat_inertial = ti.Vector.ndarray(3, real, k)     # mu(I): (delta_mu, d sqrt(rho_g), I0)
         # a host array the corrector writes into directly: no read-back launch per step (on a GPU
         # Taichi copies these few numbers back after the launch, the one sync a step needs)
         self.stats = np.zeros(STATS, self.np_real)
@@ -122,7 +123,7 @@ class ParticleState:
 
     def upload(self, wall_pos, wall_normal, wall_depth, wall_layer, pos, vel, mat, mat_rho, rheology):
         """Fill the arrays; ``rheology`` is rheology.material_tables(...)."""
-        kind, mat_mu, coh, tan_phi, cap = rheology
+        kind, mat_mu, coh, tan_phi, cap, inertial = rheology
         nw, nm = len(wall_pos), len(pos)
         if nw != self.n_wall:
             raise ValueError("wall count differs from the allocation")
@@ -146,6 +147,7 @@ class ParticleState:
         self.mat_tan.from_numpy(np.asarray(tan_phi, r))
         self.mat_cap.from_numpy(np.asarray(cap, r))
         self.mat_kind.from_numpy(np.asarray(kind, np.int32))
+        self.mat_inertial.from_numpy(np.asarray(inertial, r).reshape(-1, 3))
         mu = np.zeros(self.capacity + 1, r)
         mu[nw:nw + nm] = np.asarray(mat_mu)[mat]
         self.mu.from_numpy(mu)

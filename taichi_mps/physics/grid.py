@@ -28,6 +28,7 @@ GridInfo = ti.types.struct(origin=ti.math.vec2, inv_h=ti.math.vec2, ncx=ti.i32, 
                            period=float, periodic=ti.i32)
 
 VecArr = ti.types.ndarray(dtype=ti.math.vec2, ndim=1)
+Vec3Arr = ti.types.ndarray(dtype=ti.math.vec3, ndim=1)
 Arr = ti.types.ndarray(ndim=1)
 Ref = ti.template()        # an array argument of a ti.func (passed by reference)
 

@@ -116,8 +116,8 @@ def wall_pressure(g: GridInfo, P: StepParams, nw: ti.i32, nbr: Ref, first: Ref, 
 @ti.func
 def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref, first: Ref, pos: Ref,
                         vel: Ref, mat: Ref, mat_rho: Ref, p: Ref, q: Ref, dvel: Ref, mu: Ref, mat_kind: Ref,
-                        mat_mu: Ref, mat_coh: Ref, mat_tan: Ref, mat_cap: Ref, top: Ref, wnear: Ref,
-                        wall_normal: Ref, wall_depth: Ref, stop: Ref, lap_old: Ref, lap_new: Ref,
+                        mat_mu: Ref, mat_coh: Ref, mat_tan: Ref, mat_cap: Ref, mat_inertial: Ref, top: Ref,
+                        wnear: Ref, wall_normal: Ref, wall_depth: Ref, stop: Ref, lap_old: Ref, lap_new: Ref,
                         slip: Ref, fused: ti.template(), uniform: ti.template()):
     re2 = P.re_n * P.re_n
     cd2 = P.coll_dist * P.coll_dist
@@ -201,4 +201,4 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
             floor = overburden_floor(P, stop, xi, buoyant_density(P, mat_rho[mat[i]], pw))
             ps = ti.max(psum / wsum - pw, floor)
             mu[i] = apparent_viscosity(BINGHAM, mat_mu[m], mat_coh[m], mat_tan[m], mat_cap[m], ps,
-                                       DIM / P.n0 * grad_u)
+                                       DIM / P.n0 * grad_u, mat_inertial[m])

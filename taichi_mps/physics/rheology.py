@@ -9,6 +9,12 @@ D = (grad u + grad u^T)/2 (the acoustic compression of weakly compressible parti
 grad u is the MPS gradient (eq 5) over the sand and wall neighbours, taken in the pressure-gradient
 pass (pressure.py). A large cap makes the viscous term stiff; implicit_viscosity.py then integrates
 it. docs/rheology.md has the exact criterion and how to choose the parameters.
+
+Optionally (a `grain_size` d > 0) the friction grows with the inertial number I = gamma_dot d /
+sqrt(p_s / rho_g), as in the mu(I) rheology of Jop, Forterre & Pouliquen (2006): the stress gains
+delta_mu p_s I / (I0 + I) on top of c + p_s tan(phi) + mu_B gamma_dot, so a flowing layer is the
+stronger the faster it shears and an avalanche stops nearer phi. At d = 0 (the default) this term is
+absent and the model is the paper's Bingham plastic.
 """
 import math
 
@@ -20,7 +26,20 @@ MIN_SHEAR_RATE = 1e-9       # [1/s] below which the yield term is taken at its c
 
 
 @ti.func
-def apparent_viscosity(kind, mu_b, cohesion, tan_phi, mu_max, p, grad_u):
+def inertial_viscosity(inertial, p, rate):
+    """The mu(I) part of the apparent viscosity, delta_mu p I / ((I0 + I) gamma_dot) with I = gamma_dot
+    d sqrt(rho_g / p): written delta_mu B p / (I0 sqrt(p) + gamma_dot B), B = d sqrt(rho_g), so that it
+    is finite at p = 0. ``inertial`` = (delta_mu, B, I0) of the material (material_tables); 0 for B = 0.
+    At small I it is the plastic viscosity delta_mu B sqrt(p) / I0 of the linearised law."""
+    extra = 0.0
+    if inertial[0] > 0.0 and inertial[1] > 0.0:
+        ps = ti.max(p, 0.0)
+        extra = inertial[0] * inertial[1] * ps / (inertial[2] * ti.sqrt(ps) + rate * inertial[1])
+    return extra
+
+
+@ti.func
+def apparent_viscosity(kind, mu_b, cohesion, tan_phi, mu_max, p, grad_u, inertial):
     mu = mu_b
     if kind == BINGHAM:
         d = 0.5 * (grad_u + grad_u.transpose())
@@ -29,19 +48,29 @@ def apparent_viscosity(kind, mu_b, cohesion, tan_phi, mu_max, p, grad_u):
         tau_y = cohesion + ti.max(p, 0.0) * tan_phi
         mu = mu_max
         if rate > MIN_SHEAR_RATE:
-            mu = ti.min(mu_b + tau_y / rate, mu_max)
+            mu = ti.min(mu_b + tau_y / rate + inertial_viscosity(inertial, p, rate), mu_max)
     return mu
 
 
 def material_tables(materials):
-    """Per-material arrays (kind, mu_B, c, tan phi, cap) in the order of the scene's materials."""
+    """Per-material arrays (kind, mu_B, c, tan phi, cap, mu(I)) in the order of the scene's materials;
+    mu(I) rows are (delta_mu, d sqrt(rho_g), I0), zero where the material has no grain size."""
     kind = np.array([BINGHAM if m["rheology"] == "bingham" else NEWTONIAN for m in materials], np.int32)
     mu = np.array([m["viscosity"] for m in materials], float)
     coh = np.array([m["cohesion"] for m in materials], float)
     tan_phi = np.array([math.tan(math.radians(m["friction_angle"])) for m in materials], float)
     cap = np.array([m["max_viscosity"] if m["rheology"] == "bingham" else m["viscosity"]
                     for m in materials], float)
-    return kind, mu, coh, tan_phi, cap
+    inertial = np.array([inertial_row(m) for m in materials], float).reshape(len(materials), 3)
+    return kind, mu, coh, tan_phi, cap, inertial
+
+
+def inertial_row(m):
+    """(delta_mu, d sqrt(rho_g), I0) of a Bingham material with a grain size d > 0, else zeros."""
+    d = m.get("grain_size", 0.0) if m["rheology"] == "bingham" else 0.0
+    if not d:
+        return (0.0, 0.0, 0.0)
+    return (m["friction_rise"], d * math.sqrt(m["grain_density"]), m["inertial_number_scale"])
 
 
 

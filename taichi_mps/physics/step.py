@@ -16,7 +16,7 @@ of one kernel run one after another, each over all particles, exactly as separat
 import taichi as ti
 
 from . import integrate, pressure, viscosity
-from .grid import Arr, VecArr, grid_info
+from .grid import Arr, Vec3Arr, VecArr, grid_info
 from .params import step_params
 
 
@@ -49,12 +49,12 @@ def number_density_and_pressure(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i
 @ti.kernel
 def corrector(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first: Arr, pos: VecArr,
               vel: VecArr, acc: VecArr, mat: Arr, mat_rho: Arr, p: Arr, q: Arr, dvel: VecArr, mu: Arr,
-              mat_kind: Arr, mat_mu: Arr, mat_coh: Arr, mat_tan: Arr, mat_cap: Arr, water_top: Arr,
-              wnear: Arr, wall_normal: VecArr, wall_depth: Arr, sand_top: Arr, stats: Arr, lap_old: VecArr,
-              lap_new: VecArr, slip: VecArr, fused: ti.template(), uniform: ti.template()):
+              mat_kind: Arr, mat_mu: Arr, mat_coh: Arr, mat_tan: Arr, mat_cap: Arr, mat_inertial: Vec3Arr,
+              water_top: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr, sand_top: Arr, stats: Arr,
+              lap_old: VecArr, lap_new: VecArr, slip: VecArr, fused: ti.template(), uniform: ti.template()):
     g = grid_info(ga)
     P = step_params(pa, dt)
     pressure.pressure_correction(g, P, nw, n, nbr, first, pos, vel, mat, mat_rho, p, q, dvel, mu, mat_kind,
-                                 mat_mu, mat_coh, mat_tan, mat_cap, water_top, wnear, wall_normal,
+                                 mat_mu, mat_coh, mat_tan, mat_cap, mat_inertial, water_top, wnear, wall_normal,
                                  wall_depth, sand_top, lap_old, lap_new, slip, fused, uniform)
     integrate.correct(g, P, nw, n, pos, vel, acc, dvel, mat, wnear, wall_normal, wall_depth, stats, fused)

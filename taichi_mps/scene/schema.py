@@ -153,6 +153,19 @@ MATERIAL = Table("materials", "A material, named by the table: [materials.water]
     "max_viscosity": Key("float", "Bingham: cap of the regularised apparent viscosity; unyielded sand "
                          "creeps at about tau_y H / max_viscosity.", "Pa s",
                          default=10000.0, min=0.0, min_exclusive=True, max=1e7),
+    "grain_size": Key("float", "Bingham: grain diameter d of the mu(I) rheology (Jop et al. 2006): > 0 makes "
+                      "the friction grow with the inertial number I = gamma_dot d / sqrt(p / grain_density), "
+                      "by friction_rise I / (inertial_number_scale + I); 0: the paper's Bingham plastic, "
+                      "friction tan(phi) at every rate.", "m", default=0.0, min=0.0, max=0.1),
+    "grain_density": Key("float", "Bingham with a grain size: density of the grains themselves (quartz "
+                         "2650), for the inertial number.", "kg/m^3", default=2650.0, min=0.0,
+                         min_exclusive=True, max=1e5),
+    "friction_rise": Key("float", "Bingham with a grain size: mu_2 - mu_s, the friction coefficient gained "
+                         "at large inertial number (0.26: Jop et al.'s glass beads).", default=0.26,
+                         min=0.0, max=2.0),
+    "inertial_number_scale": Key("float", "Bingham with a grain size: I0, the inertial number at which half "
+                                 "of friction_rise is gained (0.28: Jop et al.).", default=0.28, min=0.0,
+                                 min_exclusive=True, max=10.0),
     "pore_fluid": Key("str", "Bingham: the material filling the pores of submerged sand; the yield stress "
                       "takes the total pressure less its hydrostatic pressure. \"auto\": the densest "
                       "Newtonian material lighter than this one; \"none\": dry sand (total pressure).",
