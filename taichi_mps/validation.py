@@ -285,19 +285,29 @@ def bingham_channel(out_dir, overrides=()):
             "s": s, "u": u, "rho_g": rho * g, "mu_b": mu_b}
 
 
-def bagnold_velocity(y, depth, theta, m, g):
-    """Steady uniform flow of a mu(I) material (rheology.py, mu_B = c = 0) down a no-slip incline at
-    theta: mu(I) = tan(theta) at every depth, so I = I0 (tan theta - tan phi) / (tan phi + delta_mu -
-    tan theta), and u(y) = (2/3) (I / d) sqrt(rho g cos(theta) / rho_g) (H^1.5 - (H - y)^1.5)
-    (Bagnold's profile; GDR MiDi 2004). ``m``: the material's scene table."""
+def bagnold_inertial_number(theta, m):
+    """The one inertial number of steady uniform flow down an incline at theta: mu(I) = tan(theta),
+    I = I0 (tan theta - tan phi) / (tan phi + delta_mu - tan theta). ``m``: the material's scene table."""
     if not m.get("grain_size"):
         raise ValueError("Bagnold's profile needs the mu(I) law: a grain_size > 0")
     t, mu_s, rise = math.tan(theta), math.tan(math.radians(m["friction_angle"])), m["friction_rise"]
     if not mu_s < t < mu_s + rise:
         raise ValueError("no steady flow: the incline must lie between the static and the largest friction")
-    inertial = m["inertial_number_scale"] * (t - mu_s) / (mu_s + rise - t)
-    scale = 2.0 / 3.0 * inertial / m["grain_size"] * math.sqrt(m["density"] * g * math.cos(theta) /
-                                                                 m["grain_density"])
+    return m["inertial_number_scale"] * (t - mu_s) / (mu_s + rise - t)
+
+
+def inertial_friction(inertial, m):
+    """mu(I) = tan(phi) + delta_mu I / (I0 + I) of a material with a grain size (rheology.py)."""
+    return (math.tan(math.radians(m["friction_angle"])) + m["friction_rise"] * inertial /
+            (m["inertial_number_scale"] + inertial))
+
+
+def bagnold_velocity(y, depth, theta, m, g):
+    """Steady uniform flow of a mu(I) material (rheology.py, mu_B = c = 0) down a no-slip incline at
+    theta, depth H: u(y) = (2/3) (I / d) sqrt(rho g cos(theta) / rho_g) (H^1.5 - (H - y)^1.5) with I
+    from bagnold_inertial_number (Bagnold's profile; GDR MiDi 2004)."""
+    scale = 2.0 / 3.0 * bagnold_inertial_number(theta, m) / m["grain_size"] * math.sqrt(
+        m["density"] * g * math.cos(theta) / m["grain_density"])
     return scale * (depth ** 1.5 - np.clip(depth - np.asarray(y, float), 0.0, None) ** 1.5)
 
 
@@ -306,12 +316,10 @@ INCLINE_WINDOW = 0.4    # the last fraction of the run over which the incline's 
 
 def granular_incline(out_dir, overrides=()):
     """Bagnold flow down an incline (scenes/granular_incline.toml): the layer starts at the analytical
-    profile (bagnold_velocity) and must keep it. A layer whose stress differs from mu(I) p by a
-    fraction e of the basal stress changes its mean speed by about e g sin(theta) per second, so the
-    drift over the run measures the rheology: without the rise of friction with I the layer
-    accelerates at g (sin theta - cos theta tan phi), 0.9 m/s^2 here. Returns the profile averaged in
-    depth bins over the last INCLINE_WINDOW of the run, the analytical one at the layer's depth after
-    the hydrostatic start, and their difference relative to the analytical surface speed."""
+    profile (bagnold_velocity) and must keep it. A friction off by e changes the layer's mean speed
+    by about e g cos(theta) per second until its profile has adjusted, so the drift over a short run
+    measures the rheology: without the rise of friction with I the layer accelerates at g (sin theta
+    - cos theta tan phi), 0.9 m/s^2 here. Measured by incline_profile."""
     def start(scene, particles):
         gx, gy = scene.gravity
         f = scene.fluids[0]
@@ -319,11 +327,23 @@ def granular_incline(out_dir, overrides=()):
                                                     f["max"][1] - f["min"][1], math.atan2(gx, -gy),
                                                     scene.materials[f["material"]], math.hypot(gx, gy))
     scene, out = run("granular_incline", out_dir, overrides, prepare=start)
+    return incline_profile(scene, out)
+
+
+def incline_profile(scene, out):
+    """A finished incline run's profile, averaged in ten depth bins over the last INCLINE_WINDOW of the
+    run, against Bagnold's at the layer's depth after the hydrostatic start: the errors relative to
+    Bagnold's surface speed (rms over depth, at the surface), the profile's exponent
+    (profile_exponent), and the friction the profile implies.
+    That last is tan(theta) - mu(s I), s the least-squares scale of the measured profile to Bagnold's
+    (u is proportional to I): where the layer is steady, its friction is tan(theta) at the inertial
+    number s I, so this is how much the model's friction exceeds mu(I) there; the same measure at every
+    angle, where the speed moves 16 % per 0.01 of friction at 25 deg and 29 % at 22."""
     gx, gy = scene.gravity
     theta, g, l0 = math.atan2(gx, -gy), math.hypot(gx, gy), scene.spacing
     f = scene.fluids[0]
     m = scene.materials[f["material"]]
-    snaps = [z for z in snapshots(out)]
+    snaps = list(snapshots(out))
     t_end = float(snaps[-1]["time"])
     late = [z for z in snaps if float(z["time"]) >= (1.0 - INCLINE_WINDOW) * t_end]
     base = f["min"][1]
@@ -334,10 +354,26 @@ def granular_incline(out_dir, overrides=()):
                   for a, b in zip(edges[:-1], edges[1:])] for z in late], axis=0)
     exact = bagnold_velocity(y - base, depth, theta, m, g)
     surface = float(bagnold_velocity(depth, depth, theta, m, g))
+    scale = float(u @ exact / (exact @ exact))
+    excess = math.tan(theta) - inertial_friction(scale * bagnold_inertial_number(theta, m), m)
     return {"y": y - base, "u": u, "exact": exact, "depth": depth, "surface_speed": surface, "material": m,
-            "theta": theta, "g": g,
+            "theta": theta, "g": g, "time": t_end,
             "rms_error": float(np.sqrt(np.mean((u - exact) ** 2)) / surface),
-            "surface_error": float(u[-1] / exact[-1] - 1.0), "time": t_end}
+            "surface_error": float(u[-1] / exact[-1] - 1.0), "speed_scale": scale,
+            "shape_error": float(np.sqrt(np.mean((u - scale * exact) ** 2)) / (scale * surface)),
+            "friction_error": float(excess), "exponent": profile_exponent(y - base, u, depth)}
+
+
+def profile_exponent(y, u, depth):
+    """The n of the best least-squares fit u = A (H^n - (H - y)^n), n in [1, 3]: 1.5 for Bagnold's
+    profile, 2 for a Newtonian film's parabola."""
+    best = None
+    for n in np.linspace(1.0, 3.0, 401):
+        b = depth ** n - (depth - np.asarray(y, float)) ** n
+        res = float(np.sum((u - (u @ b / (b @ b)) * b) ** 2))
+        if best is None or res < best[0]:
+            best = (res, float(n))
+    return best[1]
 
 
 def lube_runout(a):

@@ -50,26 +50,43 @@ def test_material_tables_carry_the_grain_parameters():
     assert rows[1] == pytest.approx([0.26, 5e-4 * math.sqrt(2650.0), 0.28])
 
 
-def _check_incline(r, rms, surface):
+def _incline(tmp_path, theta, spacing):
+    t = math.radians(theta)
+    return V.granular_incline(tmp_path, [f"scene.spacing={spacing}",
+                                         f"scene.gravity=[{9.81 * math.sin(t):.6f}, {-9.81 * math.cos(t):.6f}]"])
+
+
+def _check_friction(r, theta):
+    """The friction the kept profile implies within 0.004 of mu(I), 1 % of tan(theta)."""
     profile = ", ".join(f"{u:.3f}" for u in r["u"])
     exact = ", ".join(f"{u:.3f}" for u in r["exact"])
-    assert r["rms_error"] < rms, f"profile {profile} m/s against Bagnold's {exact}"
-    assert abs(r["surface_error"]) < surface, f"surface speed {r['surface_error']:+.1%} from Bagnold's"
+    assert abs(r["friction_error"]) < 0.004, \
+        (f"at {theta:g} deg the profile ({profile} m/s against Bagnold's {exact}) implies a friction "
+         f"{r['friction_error']:+.4f} off mu(I)")
 
 
-def test_incline_keeps_bagnolds_profile(ti_session, tmp_path):
-    """scenes/granular_incline.toml at 1 mm (10 particles deep, 0.5 s, 20 s): started at Bagnold's
-    profile, the layer keeps it, within 5 % of the surface speed in the mean square over depth and 4 %
-    at the surface. Measured 2026-12-14: 3.1 % and -1.0 % (the bed's row 15 % fast, the rest within
-    7 %; steady from 0.1 s to 1 s). Controls, started at the same profile: with friction_rise 0.24 instead of 0.26 (a friction
-    1 % lower at this I) the surface speeds up by 6.7 % in 0.5 s, with 0.28 it slows by 12 %, and without a
-    grain size (the paper's Bingham, mu_B = 0) the layer accelerates to 2.8 times its speed."""
-    _check_incline(V.granular_incline(tmp_path, ["scene.spacing=0.001"]), 0.05, 0.04)
+# Measured 2026-12-14 (friction excess, profile exponent; surface speed against Bagnold's): at 1 mm
+# 25 deg -0.0021, 1.71 (-1.0 %; 0.266 m/s), 22 deg -0.0002, 1.93 (-6.5 %; 0.076 m/s); at 0.5 mm
+# 25 deg +0.0022, 1.47 (-3.6 %), 22 deg +0.0027, 1.54 (-9.3 %). A Newtonian film's parabola: 2.0.
+# At 1 mm, ten particles deep, the bed's row runs 15 % fast and the exponent is not resolved; at
+# 0.5 mm it is Bagnold's 3/2. Controls at 25 deg and 1 mm, started at the profile of friction_rise
+# 0.26 and measured against it: run with 0.24 (a friction 1.7 % lower) the profile implies -0.0071,
+# caught; with 0.28 +0.0029, within the bound (the model's own error is +-0.003, so the test resolves
+# a friction error of about 2 %); without a grain size (the paper's Bingham, mu_B = 0) -0.066, the
+# surface at 2.8 times its speed after 0.5 s. At 28 deg (0.75 m/s) the rows break up within 0.3 s
+# and the layer runs slow (docs/method.md, "A layer under sustained shear"): the cases stay below.
+@pytest.mark.parametrize("theta", [22.0, 25.0])
+def test_incline_keeps_the_friction_of_mu_of_i(ti_session, tmp_path, theta):
+    """scenes/granular_incline.toml at 1 mm (10 particles deep, 0.5 s, 20 s a case): started at
+    Bagnold's profile, the layer keeps the friction of mu(I)."""
+    _check_friction(_incline(tmp_path, theta, 0.001), theta)
 
 
 @pytest.mark.slow
-def test_incline_keeps_bagnolds_profile_at_half_a_millimetre(ti_session, tmp_path):
-    """The same at the scene's 0.5 mm (20 particles deep, 1 minute): measured 2026-12-14 at 2.4 %
-    and -3.6 %; here the whole layer slows by about 4 % in 0.5 s, a friction about 0.002 too high
-    (docs/rheology.md, Validation)."""
-    _check_incline(V.granular_incline(tmp_path, []), 0.05, 0.05)
+@pytest.mark.parametrize("theta", [22.0, 25.0])
+def test_incline_keeps_bagnolds_profile(ti_session, tmp_path, theta):
+    """The same at the scene's 0.5 mm (20 particles deep, 1 minute a case), and the profile's shape is
+    Bagnold's: u = A (H^n - (H - y)^n) with n within 0.15 of 3/2 (a parabola has 2)."""
+    r = _incline(tmp_path, theta, 0.0005)
+    _check_friction(r, theta)
+    assert abs(r["exponent"] - 1.5) < 0.15, f"at {theta:g} deg the profile's exponent is {r['exponent']:.2f}"

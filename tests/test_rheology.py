@@ -227,6 +227,24 @@ def test_poured_heap_stands_at_the_friction_angle(ti_session, tmp_path, phi):
         assert abs(a - phi) < 6.0, f"a flank at {a:.1f} deg for phi = {phi:g} ({flanks})"
 
 
+@pytest.mark.slow
+@pytest.mark.xfail(strict=False, raises=AssertionError,
+                   reason="issue 4: under water the poured heap stands as a dome with steep toes: flanks "
+                   "23.8 / 47.0 deg for phi = 30 (2026-12-14, one pour), the gentle pours of "
+                   "docs/rheology-investigations.md 5-10 deg steeper than phi; not strict, because the "
+                   "flank fit under water swings by 10-25 deg with a few loose grains")
+def test_poured_heap_under_water_stands_at_the_friction_angle(ti_session, tmp_path):
+    """The same under water (issue 4): scenes/sand_pile_underwater.toml, phi = 30, 5 mm, one pour
+    (15-40 minutes on two cores): the heap's mean flank within 3 degrees of phi and each flank within
+    6, as for the dry heap. The gentler guard of the submerged strength is the slope test below."""
+    r = V.repose(tmp_path, 30.0, scene_name="sand_pile_underwater")
+    flanks = f"{r['left']:.1f} and {r['right']:.1f}"
+    assert np.isfinite(r["left"]) and np.isfinite(r["right"]), f"a flank could not be measured: {flanks}"
+    assert abs(r["angle"] - 30.0) < 3.0, f"flanks at {flanks} deg under water, for phi = 30"
+    for a in (r["left"], r["right"]):
+        assert abs(a - 30.0) < 6.0, f"a flank at {a:.1f} deg under water ({flanks}), for phi = 30"
+
+
 # 2026-12-14, with the surface floor normal to the slope: phi = 25 comes to rest at 25.8 / 24.7 deg,
 # phi = 35 at 33.4 / 35.0 (with the vertical overburden as the floor 26.6 / 26.0 and 37.3 / 38.1, outside
 # the bound; docs/rheology.md).
