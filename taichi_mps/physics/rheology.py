@@ -12,9 +12,9 @@ it. docs/rheology.md has the exact criterion and how to choose the parameters.
 
 Optionally (a `grain_size` d > 0) the friction grows with the inertial number I = gamma_dot d /
 sqrt(p_s / rho_g), as in the mu(I) rheology of Jop, Forterre & Pouliquen (2006): the stress gains
-delta_mu p_s I / (I0 + I) on top of c + p_s tan(phi) + mu_B gamma_dot, so a flowing layer is the
-stronger the faster it shears and an avalanche stops nearer phi. At d = 0 (the default) this term is
-absent and the model is the paper's Bingham plastic.
+delta_mu p_s I / (I0 + I) on top of c + p_s tan(phi) + mu_B gamma_dot: a flowing layer is the
+stronger the faster it shears, the static limit unchanged. At d = 0 (the default) this term is absent
+and the model is the paper's Bingham plastic.
 """
 import math
 
