@@ -50,6 +50,28 @@ def test_material_tables_carry_the_grain_parameters():
     assert rows[1] == pytest.approx([0.26, 5e-4 * math.sqrt(2650.0), 0.28])
 
 
+def test_bagnold_reference_and_profile_exponent():
+    """validation's Bagnold reference: mu(I) of its inertial number is tan(theta); no steady flow
+    outside (tan phi, tan phi + delta_mu); the fitted exponent reads 1.5 on Bagnold's profile and 2 on
+    a Newtonian film's parabola."""
+    m = {"friction_angle": 20.0, "friction_rise": 0.26, "inertial_number_scale": 0.28, "grain_size": 1e-3,
+         "grain_density": 2650.0, "density": 1500.0}
+    theta = math.radians(25.0)
+    inertial = V.bagnold_inertial_number(theta, m)
+    assert V.inertial_friction(inertial, m) == pytest.approx(math.tan(theta), rel=1e-12)
+    for steep in (15.0, 35.0):
+        with pytest.raises(ValueError):
+            V.bagnold_inertial_number(math.radians(steep), m)
+    with pytest.raises(ValueError):
+        V.bagnold_inertial_number(theta, dict(m, grain_size=0.0))
+    y = (np.arange(10) + 0.5) / 1000.0
+    u = V.bagnold_velocity(y, 0.01, theta, m, 9.81)
+    assert u[-1] == pytest.approx(2 / 3 * inertial / 1e-3 * math.sqrt(1500 * 9.81 * math.cos(theta) / 2650)
+                                  * (0.01 ** 1.5 - 0.0005 ** 1.5), rel=1e-9)
+    assert V.profile_exponent(y, u, 0.01) == pytest.approx(1.5, abs=0.01)
+    assert V.profile_exponent(y, 3.0 * (2 * 0.01 * y - y ** 2), 0.01) == pytest.approx(2.0, abs=0.01)
+
+
 def _incline(tmp_path, theta, spacing):
     t = math.radians(theta)
     return V.granular_incline(tmp_path, [f"scene.spacing={spacing}",
