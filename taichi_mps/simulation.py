@@ -6,7 +6,7 @@ import time
 import numpy as np
 
 from .errors import Diverged
-from .physics import integrate, pore_pressure, step
+from .physics import integrate, pore_pressure, shifting, step
 from .physics.eos import GAMMA
 from .physics.emitters import Emitters
 from .physics.fields import ParticleState
@@ -82,6 +82,7 @@ class Simulation:
         self.lists = NeighbourLists(self.capacity, list_radius, null=self.state.null, scratch_words=words)
         self._moved = math.inf          # largest displacement since the lists were built (inf: rebuild)
         self.list_motion_bound = 0.5 * SKIN * l0      # the displacement a list allows (half its skin)
+        self.shifting = float(cfg.get("particle_shifting", 0.0))     # physics/shifting.py; 0: off
         self.reordered_at = 0           # the step of the last sort by cell
         # the water table of submerged sand (pore_pressure.py): one column per spacing
         import taichi as ti
@@ -187,14 +188,18 @@ class Simulation:
                        s.lap_next, s.slip, self.fused, self.uniform_viscosity)
         if self.fused:
             s.lap, s.lap_next = s.lap_next, s.lap
+        shifted = 0.0
+        if self.shifting > 0.0:
+            shifted = shifting.shift(g.info, A, dt, nw, n, L.nbr, L.first, s.pos, s.vel, s.mat, s.mat_kind,
+                                     self.sand_top, self.shifting, s.dvel)
         st = s.stats
         mark("pressure gradient and integration")
         elapsed = time.perf_counter() - t0
         self.step_seconds += elapsed
         if self.steps == 0:
             self.first_step_seconds = elapsed
-        self._moved = float(st[integrate.STAT_CORRECTED]) if rebuilt else \
-            self._moved + float(st[integrate.STAT_MOVED])
+        self._moved = shifted + (float(st[integrate.STAT_CORRECTED]) if rebuilt else
+                                 self._moved + float(st[integrate.STAT_MOVED]))
         if self.settling is not None:
             self._settle(dt)
         if self.emitters and self.emitters.emit(s, self.time, dt):

@@ -124,6 +124,11 @@ SOLVER = Table("solver", "Numerical method settings; every key has a validated d
                                    "sets it for Newtonian ones.", default=0.02, min=0.0, max=0.5),
     "collision_distance": Key("float", "Pairwise collision distance / l0 (0 disables).", default=0.5,
                               min=0.0, max=0.95),
+    "particle_shifting": Key("float", "Fickian particle shifting A (physics/shifting.py): after each step a "
+                             "particle with a full support, sand not near its surface, moves by -A l0 |u| "
+                             "dt grad(n / n0), against the break-up of rows under sustained shear "
+                             "(docs/method.md; 6 cures a sheared film); 0: off.",
+                             default=0.0, min=0.0, max=20.0),
     "restitution": Key("float", "Coefficient of restitution of the pairwise collision.", default=0.2,
                        min=0.0, max=1.0),
     "wall_slip": Key("str", "Velocity condition at the wall face.", default="no-slip",
