@@ -6,7 +6,6 @@ tests').
     python docs/make_incline_figure.py      (needs matplotlib; about 3 minutes on two cores)
 """
 import datetime
-import math
 import sys
 import tempfile
 import time
@@ -32,11 +31,10 @@ def main():
     fig, ax = plt.subplots(figsize=(5, 3.6))
     rows = []
     for theta, colour in zip(ANGLES, ("C0", "C1")):
-        t = math.radians(theta)
-        gravity = f"scene.gravity=[{9.81 * math.sin(t):.6f}, {-9.81 * math.cos(t):.6f}]"
         for spacing, marker in zip(SPACINGS, ("s", "o")):
             t0 = time.perf_counter()
-            r = V.granular_incline(out / f"{theta:g}deg-{spacing * 1e3:g}mm", [f"scene.spacing={spacing}", gravity])
+            r = V.granular_incline(out / f"{theta:g}deg-{spacing * 1e3:g}mm", [f"scene.spacing={spacing}"],
+                                   angle=theta)
             wall = time.perf_counter() - t0
             ax.plot(r["u"] / r["surface_speed"], r["y"] / r["depth"], marker, color=colour, mfc="none",
                     label=f"{theta:g} deg, l0 = {spacing * 1e3:g} mm")

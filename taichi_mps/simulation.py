@@ -82,7 +82,7 @@ class Simulation:
         self.lists = NeighbourLists(self.capacity, list_radius, null=self.state.null, scratch_words=words)
         self._moved = math.inf          # largest displacement since the lists were built (inf: rebuild)
         self.list_motion_bound = 0.5 * SKIN * l0      # the displacement a list allows (half its skin)
-        self.shifting = float(cfg.get("particle_shifting", 0.0))     # physics/shifting.py; 0: off
+        self.shifting = float(cfg["particle_shifting"])     # physics/shifting.py; 0: off
         self.reordered_at = 0           # the step of the last sort by cell
         # the water table of submerged sand (pore_pressure.py): one column per spacing
         import taichi as ti

@@ -314,20 +314,30 @@ def bagnold_velocity(y, depth, theta, m, g):
 INCLINE_WINDOW = 0.4    # the last fraction of the run over which the incline's profile is averaged
 
 
-def granular_incline(out_dir, overrides=()):
-    """Bagnold flow down an incline (scenes/granular_incline.toml): the layer starts at the analytical
-    profile (bagnold_velocity) and must keep it. A friction off by e changes the layer's mean speed
-    by about e g cos(theta) per second until its profile has adjusted, so the drift over a short run
-    measures the rheology: without the rise of friction with I the layer accelerates at g (sin theta
-    - cos theta tan phi), 0.9 m/s^2 here. Measured by incline_profile."""
+def granular_incline(out_dir, overrides=(), angle=None, from_rest=False):
+    """Bagnold flow down an incline (scenes/granular_incline.toml, tilted to ``angle`` degrees if
+    given): the layer starts at the analytical profile (bagnold_velocity), or at rest, and must keep
+    or reach it. A friction off by e changes the layer's mean speed by about e g cos(theta) per second
+    until its profile has adjusted, so the drift over a short run measures the rheology: without the
+    rise of friction with I the layer accelerates at g (sin theta - cos theta tan phi), 0.9 m/s^2 at
+    25 deg. Measured by incline_profile."""
+    if angle is not None:
+        t = math.radians(angle)
+        overrides = [*overrides, f"scene.gravity=[{9.81 * math.sin(t):.6f}, {-9.81 * math.cos(t):.6f}]"]
+
     def start(scene, particles):
-        gx, gy = scene.gravity
-        f = scene.fluids[0]
+        theta, g, f, m = _incline(scene)
         particles.velocity[:, 0] = bagnold_velocity(particles.position[:, 1] - f["min"][1],
-                                                    f["max"][1] - f["min"][1], math.atan2(gx, -gy),
-                                                    scene.materials[f["material"]], math.hypot(gx, gy))
-    scene, out = run("granular_incline", out_dir, overrides, prepare=start)
+                                                    f["max"][1] - f["min"][1], theta, m, g)
+    scene, out = run("granular_incline", out_dir, overrides, prepare=None if from_rest else start)
     return incline_profile(scene, out)
+
+
+def _incline(scene):
+    """(theta, |g|, the layer's fluid region, its material) of an incline scene."""
+    gx, gy = scene.gravity
+    f = scene.fluids[0]
+    return math.atan2(gx, -gy), math.hypot(gx, gy), f, scene.materials[f["material"]]
 
 
 def incline_profile(scene, out):
@@ -339,10 +349,8 @@ def incline_profile(scene, out):
     (u is proportional to I): where the layer is steady, its friction is tan(theta) at the inertial
     number s I, so this is how much the model's friction exceeds mu(I) there; the same measure at every
     angle, where the speed moves 16 % per 0.01 of friction at 25 deg and 29 % at 22."""
-    gx, gy = scene.gravity
-    theta, g, l0 = math.atan2(gx, -gy), math.hypot(gx, gy), scene.spacing
-    f = scene.fluids[0]
-    m = scene.materials[f["material"]]
+    theta, g, f, m = _incline(scene)
+    l0 = scene.spacing
     snaps = list(snapshots(out))
     t_end = float(snaps[-1]["time"])
     late = [z for z in snaps if float(z["time"]) >= (1.0 - INCLINE_WINDOW) * t_end]
@@ -359,9 +367,7 @@ def incline_profile(scene, out):
     return {"y": y - base, "u": u, "exact": exact, "depth": depth, "surface_speed": surface, "material": m,
             "theta": theta, "g": g, "time": t_end,
             "rms_error": float(np.sqrt(np.mean((u - exact) ** 2)) / surface),
-            "surface_error": float(u[-1] / exact[-1] - 1.0), "speed_scale": scale,
-            "shape_error": float(np.sqrt(np.mean((u - scale * exact) ** 2)) / (scale * surface)),
-            "friction_error": float(excess), "exponent": profile_exponent(y - base, u, depth)}
+            "surface_error": float(u[-1] / exact[-1] - 1.0), "friction_error": float(excess), "exponent": profile_exponent(y - base, u, depth)}
 
 
 def profile_exponent(y, u, depth):

@@ -73,9 +73,7 @@ def test_bagnold_reference_and_profile_exponent():
 
 
 def _incline(tmp_path, theta, spacing):
-    t = math.radians(theta)
-    return V.granular_incline(tmp_path, [f"scene.spacing={spacing}",
-                                         f"scene.gravity=[{9.81 * math.sin(t):.6f}, {-9.81 * math.cos(t):.6f}]"])
+    return V.granular_incline(tmp_path, [f"scene.spacing={spacing}"], angle=theta)
 
 
 def _check_friction(r, theta):

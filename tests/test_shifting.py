@@ -93,9 +93,7 @@ def test_mu_of_i_layer_reaches_bagnolds_profile_from_rest_with_shifting(ti_sessi
     of mu(I). Measured 2026-12-14: n = 1.50, friction excess +0.0051 over 1.2-2 s (the surface 8.5 %
     slow), the pressure's scatter near the bed 2-4 Pa throughout; without shifting n = 1.15 and
     +0.0137, the scatter 35-53 Pa from 1.4 s, as the rows break up."""
-    from taichi_mps.scene.load import load_scene
-    overrides = ["scene.end_time=2.0", "output.every=0.1", "solver.particle_shifting=6.0"]
-    V.run("granular_incline", tmp_path, overrides)
-    r = V.incline_profile(load_scene(V.SCENES / "granular_incline.toml", overrides), tmp_path)
+    r = V.granular_incline(tmp_path, ["scene.end_time=2.0", "output.every=0.1", "solver.particle_shifting=6.0"],
+                           from_rest=True)
     assert abs(r["exponent"] - 1.5) < 0.15, f"the profile's exponent is {r['exponent']:.2f}"
     assert abs(r["friction_error"]) < 0.007, f"the profile implies a friction {r['friction_error']:+.4f} off mu(I)"

@@ -16,6 +16,7 @@ each shift is capped at a tenth of a spacing.
 import taichi as ti
 
 from .grid import Arr, VecArr, grid_info, min_image
+from .kernel import weight
 from .params import step_params
 from .pore_pressure import column
 from .rheology import BINGHAM
@@ -45,8 +46,8 @@ def shift(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first: A
                 if r2 < re * re and r2 > 0.0:
                     r = ti.sqrt(r2)
                     s = 1.0 - r / re
-                    ni += s * s * s
-                    grad += (3.0 * s * s / re) * d / r      # -dw/dr along r_ij: towards the neighbours
+                    ni += weight(r, re)
+                    grad += (3.0 * s * s / re) * d / r      # -dw/dr of eq 4 along r_ij: towards the neighbours
             free = ni > FULL_SUPPORT * P.n0
             if mat_kind[mat[i]] == BINGHAM and sand_top[column(P, xi)] - xi.y < SAND_SKIN * re:
                 free = False
