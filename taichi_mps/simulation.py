@@ -137,7 +137,8 @@ class Simulation:
                     dmin=tuple(self.dmin), dmax=tuple(self.dmax),
                     clearance=CLEARANCE * self.l0, pore_mat=self.pore_mat,
                     pore_rho=float(self.mat_rho[self.pore_mat]) if self.pore_mat >= 0 else 0.0,
-                    col_x0=self.col_x0, ncol=self.ncol)
+                    col_x0=self.col_x0, ncol=self.ncol,
+                    sand_corrected=int(c["submerged_sand_gradient"] == "corrected"))
 
     def time_step(self):
         mu = 0.0 if self.implicit is not None else self.mu_max

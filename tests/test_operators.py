@@ -61,22 +61,52 @@ def test_number_density_of_interior_particles_is_n0(ti_session, ratio):
     assert nd[~inner].min() < 0.9 * n0          # edge particles miss neighbours
 
 
-@pytest.mark.parametrize("use_min", [0, 1])
-def test_gradient_of_linear_field_is_exact(ti_session, use_min):
+GRAD = (3.0, -2.0)      # the linear field's gradient: phi = 3 x - 2 y + 5
+
+
+def _linear_field_gradient(ti, pts, ratio, use_min, correct):
+    """mps.gradient of phi = GRAD . x + 5 at every particle of ``pts``."""
     from taichi_mps.physics import mps
-    ti = ti_session
-    ratio, n_side = 3.1, 20
-    pts = _lattice(n_side)
     grid, pos, mat = _setup(ti, pts, ratio)
-    a, b = 3.0, -2.0
     phi = ti.ndarray(ti.f32, len(pts))
-    phi.from_numpy((a * pts[:, 0] + b * pts[:, 1] + 5.0).astype(np.float32))
+    phi.from_numpy((pts @ np.array(GRAD) + 5.0).astype(np.float32))
     out = ti.Vector.ndarray(2, ti.f32, len(pts))
     n0, _ = lattice_constants(ratio)
-    mps.gradient(grid.info, pos, mat, len(pts), grid.start, grid.order, ratio * L0, n0, phi, use_min, out)
-    g = out.to_numpy()[_interior(pts, ratio, n_side)]
-    assert np.allclose(g[:, 0], a, rtol=0.01)
-    assert np.allclose(g[:, 1], b, rtol=0.01)
+    mps.gradient(grid.info, pos, mat, len(pts), grid.start, grid.order, ratio * L0, n0, phi, use_min, correct,
+                 out)
+    return out.to_numpy()
+
+
+@pytest.mark.parametrize("use_min", [0, 1])
+@pytest.mark.parametrize("correct", [0, 1])
+def test_gradient_of_linear_field_is_exact(ti_session, use_min, correct):
+    """Eq 5 (and its corrected form, the same on a lattice) of a linear field on the square lattice."""
+    ratio, n_side = 3.1, 20
+    pts = _lattice(n_side)
+    g = _linear_field_gradient(ti_session, pts, ratio, use_min, correct)[_interior(pts, ratio, n_side)]
+    assert np.allclose(g, GRAD, rtol=0.01)
+
+
+@pytest.mark.parametrize("use_min", [0, 1])
+def test_corrected_gradient_is_exact_on_a_stretched_lattice(ti_session, use_min):
+    """A lattice stretched along x by 1.25 and compressed along y by 1/1.25 (the affine slump of
+    unyielded sand, docs/rheology.md): eq 5 of a linear field reads it multiplied by the
+    neighbourhood's moment matrix, (d/n0) M grad, 18 % and more off; the corrected form
+    (mps.corrected) gives the gradient itself."""
+    ratio, n_side, s = 3.1, 24, 1.25
+    pts = _lattice(n_side) * np.array([s, 1.0 / s])
+    margin = (math.ceil(ratio) + 1) * L0 * s
+    inner = np.all((pts > margin) & (pts < pts.max(axis=0) - margin), axis=1)
+    # the moment matrix M = sum r r^T w / r^2 of one interior particle, summed here directly
+    d = pts - pts[inner][0]
+    r = np.hypot(d[:, 0], d[:, 1])
+    near = (r > 0) & (r < ratio * L0)
+    w = (1 - r[near] / (ratio * L0)) ** 3
+    m = np.einsum("ki,kj,k->ij", d[near], d[near], w / r[near] ** 2)
+    plain = (2 / lattice_constants(ratio)[0]) * m @ np.array(GRAD)
+    assert np.all(np.abs(plain / np.array(GRAD) - 1) > 0.15)        # eq 5 is off
+    assert np.allclose(_linear_field_gradient(ti_session, pts, ratio, use_min, 0)[inner], plain, rtol=0.01)
+    assert np.allclose(_linear_field_gradient(ti_session, pts, ratio, use_min, 1)[inner], GRAD, rtol=0.01)
 
 
 def test_laplacian_of_quadratic_field_is_exact(ti_session):

@@ -229,10 +229,11 @@ def test_poured_heap_stands_at_the_friction_angle(ti_session, tmp_path, phi):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=False, raises=AssertionError,
-                   reason="issue 4: under water the poured heap stands as a dome with steep toes: flanks "
-                   "23.8 / 47.0 deg for phi = 30 (2026-12-14, one pour), the gentle pours of "
-                   "docs/rheology-investigations.md 5-10 deg steeper than phi; not strict, because the "
-                   "flank fit under water swings by 10-25 deg with a few loose grains")
+                   reason="issue 4: under water the poured heap keeps a steep toe: flanks 5.6 / 37.2 deg "
+                   "for phi = 30 (2026-12-15, one pour, loose grains beside the steep left toe; 23.8 / 47.0 "
+                   "with eq 5), the gentle pours of docs/rheology-investigations.md 5-10 deg steeper than "
+                   "phi; not strict, because the flank fit under water swings by 10-25 deg with a few "
+                   "loose grains")
 def test_poured_heap_under_water_stands_at_the_friction_angle(ti_session, tmp_path):
     """The same under water (issue 4): scenes/sand_pile_underwater.toml, phi = 30, 5 mm, one pour
     (15-40 minutes on two cores): the heap's mean flank within 3 degrees of phi and each flank within
@@ -245,9 +246,9 @@ def test_poured_heap_under_water_stands_at_the_friction_angle(ti_session, tmp_pa
         assert abs(a - 30.0) < 6.0, f"a flank at {a:.1f} deg under water ({flanks}), for phi = 30"
 
 
-# 2026-12-14, with the surface floor normal to the slope: phi = 25 comes to rest at 25.8 / 24.7 deg,
-# phi = 35 at 33.4 / 35.0 (with the vertical overburden as the floor 26.6 / 26.0 and 37.3 / 38.1, outside
-# the bound; docs/rheology.md).
+# 2026-12-15, with the corrected gradient of submerged sand: phi = 25 comes to rest at 25.9 / 24.3 deg,
+# phi = 35 at 35.6 / 34.2 (with eq 5, 2026-12-14: 25.8 / 24.7 and 33.4 / 35.0; with the vertical overburden
+# as the floor 26.6 / 26.0 and 37.3 / 38.1, outside the bound; docs/rheology.md).
 SUBMERGED_SLOPE_SHORTFALLS = {}
 
 
@@ -291,9 +292,10 @@ def _slope_at_rest_near_phi(r, phi, where):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 4: under water a 55 deg wedge stops by 0.5 s, 5.9 cm high with flanks at "
-                   "30-39 deg (phi = 30), where the same wedge in air slumps to 3.3 cm and 21-25 deg "
-                   "(docs/rheology.md)")
+                   reason="issue 4: under water a 55 deg wedge (phi = 30) is still slumping at 1.5 s, 4.4 "
+                   "cm high with flanks at 41.5 / 39.6 deg, and reaches 32.8 / 32.4 deg by 3 s, where the "
+                   "same wedge in air is down to 3.3 cm and 21-25 deg by 1 s (2026-12-15; with eq 5 it "
+                   "stopped at 5.9 cm by 0.5 s; docs/rheology.md)")
 def test_steep_submerged_wedge_slumps_below_phi_plus_three(ti_session, tmp_path):
     """A submerged wedge far steeper than phi (55 deg on a 12 cm base, phi = 30, 1.5 s at 5 mm) must
     fail and come down to phi or below: a collapse may run out past the angle of repose (in air this

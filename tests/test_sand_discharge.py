@@ -6,7 +6,8 @@ measures (taichi_mps.sand_jet), checked against what the physics requires:
   sqrt(u0^2 + 2 g h) (to 15 %), and it is not held back by its own yield stress;
 - the front descends monotonically and slows on entering the water;
 - once settled, no sand is left above the water;
-- (slow set) the bundled scene's mound has flanks no steeper than phi + 5.
+- (slow set) the bundled scene's mound has flanks no steeper than phi + 5, and within 10 degrees of
+  phi, at rest.
 """
 import math
 
@@ -93,9 +94,9 @@ def bundled(ti_session, tmp_path_factory):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=False, raises=AssertionError,
-                   reason="issue 4: on the bound: the bundled mound's left flank stands at 35.0 deg for "
-                   "phi = 30 (2026-12-14, the surface floor normal to the slope; 41.2 with the vertical "
-                   "overburden as the floor; docs/rheology.md)")
+                   reason="issue 4: on the bound: the bundled mound's flanks scatter with the ragged surface "
+                   "of a deposit 1 cm particles across: 22.1 / 34.1 deg for phi = 30 (2026-12-15), 35.0 / "
+                   "29.4 before the corrected gradient of submerged sand (docs/rheology.md)")
 def test_the_bundled_discharge_settles_into_a_mound_no_steeper_than_phi_plus_5(bundled):
     """A mound at least three spacings high, both flanks measurable and no steeper than phi + 5
     degrees, no sand above the water."""
@@ -109,11 +110,10 @@ def test_the_bundled_discharge_settles_into_a_mound_no_steeper_than_phi_plus_5(b
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 6: a mound 12.6 cm high, flanks 35.0 / 29.4 deg for phi = 30, still "
-                   "moving at 0.016 m/s at 2 s (2026-12-14, the surface floor normal to the slope; "
-                   "41.2 / 18.1 deg with the vertical overburden as the floor)")
 def test_the_bundled_discharge_mound_stands_near_its_angle_of_repose(bundled):
-    """What a laboratory mound does: flanks within 10 degrees of phi, at rest (below 1 cm/s)."""
+    """What a laboratory mound does: flanks within 10 degrees of phi, at rest (below 1 cm/s). Measured
+    2026-12-15 with the corrected gradient of submerged sand (docs/rheology.md): 11.5 cm high, flanks
+    22.1 / 34.1 deg for phi = 30, 0.24 cm/s at 2 s (with eq 5: 35.0 / 29.4 deg, still moving at 1.6 cm/s)."""
     scene, m = bundled
     phi = scene.materials["sand"]["friction_angle"]
     for side, angle in zip(("left", "right"), m["flanks"]):

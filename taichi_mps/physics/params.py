@@ -52,13 +52,14 @@ StepParams = ti.types.struct(
     col_x0=float,        # left edge of the water-table columns (width l0) [m]
     ncol=ti.i32,         # number of water-table columns
     hyper_granular=float,  # hyperviscosity nu4 of Bingham (sand) particles [m^4/s]
+    sand_corrected=ti.i32,  # 1: submerged sand's pressure gradient with the corrective matrix (mps.corrected)
 )
 
 # slots of each member in the packed array (vectors take two), in the order of step_params below
 STEP_LAYOUT = ("l0", "re_n", "re_l", "n0", "n0_lap", "lam", "c0", "gamma", "bulk", "hyper", "coll_dist",
                "restitution", "gravity.x", "gravity.y", "no_slip", "implicit", "yield_stress", "dmin.x",
                "dmin.y", "dmax.x", "dmax.y", "clearance", "pore_mat", "pore_rho", "col_x0", "ncol",
-               "hyper_granular")
+               "hyper_granular", "sand_corrected")
 
 
 def pack_step(values, dtype):
@@ -80,4 +81,5 @@ def step_params(a: ti.template(), dt) -> StepParams:
                       implicit=ti.cast(a[15], ti.i32), yield_stress=ti.cast(a[16], ti.i32), dt=dt,
                       dmin=ti.math.vec2(a[17], a[18]), dmax=ti.math.vec2(a[19], a[20]), clearance=a[21],
                       pore_mat=ti.cast(ti.round(a[22]), ti.i32), pore_rho=a[23], col_x0=a[24],
-                      ncol=ti.cast(ti.round(a[25]), ti.i32), hyper_granular=a[26])
+                      ncol=ti.cast(ti.round(a[25]), ti.i32), hyper_granular=a[26],
+                      sand_corrected=ti.cast(a[27], ti.i32))

@@ -26,7 +26,7 @@ import taichi as ti
 from .eos import tait_pressure
 from .grid import GridInfo, Ref, min_image
 from .kernel import weight
-from .mps import gradient_term
+from .mps import FULL_SUPPORT, corrected, gradient_term, moment_term
 from .params import DIM, StepParams
 from .pore_pressure import buoyant_density, overburden_floor, pore_pressure
 from .rheology import BINGHAM, apparent_viscosity
@@ -133,6 +133,8 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
         phat = p[i]
         qi = q[i]
         grad_u = ti.math.mat2(0.0)
+        moment = ti.math.mat2(0.0)      # the corrective matrix's sum (mps.corrected)
+        ni = 0.0
         psum = p[i]
         wsum = 1.0
         bingham = P.yield_stress and mat_kind[mat[i]] == BINGHAM
@@ -164,6 +166,9 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
                         plain += dv * w
                         hyper += (lap_old[j] - li) * w
                         mirror += mirror_pair(si, slip[j], ui, vel[j]) * w
+                if bingham:
+                    moment += moment_term(d, r2, w)
+                    ni += w
                 if bingham and (j < nw or mat_kind[mat[j]] == BINGHAM):
                     # the skeleton's own strain rate and pressure: the pore water flowing past the
                     # grains neither shears them nor carries their load
@@ -185,7 +190,16 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
                         if j >= nw:
                             share = mat_rho[mat[j]] / (mat_rho[mat[i]] + mat_rho[mat[j]])
                         coll += (1.0 + P.restitution) * share * vn * d / r
-        grad = DIM / P.n0 * (a - phat * b + gq)
+        gp = a - phat * b
+        pw = 0.0
+        if bingham:
+            pw = pore_pressure(P, top, xi)
+        if bingham and P.sand_corrected and ni > FULL_SUPPORT * P.n0 and pw > 0.0:
+            # submerged sand: its slow slump deforms the lattice affinely and keeps it so; eq 5 then
+            # over-weights the compressed direction, carries the weight at too low a pressure and
+            # reads the sideways drive low (docs/rheology.md, "Under water")
+            gp = corrected(moment, gp)
+        grad = DIM / P.n0 * (gp + gq)
         dvel[i] = -P.dt * grad / mat_rho[mat[i]] + coll
         if ti.static(fused):
             if ti.static(uniform):
@@ -197,7 +211,6 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
             # the yield stress on the kernel-averaged effective pressure: WC-MPS pressure scatters
             # from particle to particle, and a particle at p = 0 inside a sand body would flow as a
             # liquid while its neighbours carry the load
-            pw = pore_pressure(P, top, xi)
             floor = overburden_floor(P, stop, xi, buoyant_density(P, mat_rho[mat[i]], pw))
             ps = ti.max(psum / wsum - pw, floor)
             mu[i] = apparent_viscosity(BINGHAM, mat_mu[m], mat_coh[m], mat_tan[m], mat_cap[m], ps,

@@ -17,11 +17,11 @@ import taichi as ti
 
 from .grid import Arr, VecArr, grid_info, min_image
 from .kernel import weight
+from .mps import FULL_SUPPORT
 from .params import step_params
 from .pore_pressure import column
 from .rheology import BINGHAM
 
-FULL_SUPPORT = 0.97     # n / n0 above which a particle's support is taken as full
 MAX_SHIFT = 0.1         # of l0, per step
 SAND_SKIN = 2.0         # supports below the sand's surface within which sand is not shifted
 

@@ -129,6 +129,11 @@ SOLVER = Table("solver", "Numerical method settings; every key has a validated d
                              "dt grad(n / n0), against the break-up of rows under sustained shear "
                              "(docs/method.md; 6 cures a sheared film); 0: off.",
                              default=0.0, min=0.0, max=20.0),
+    "submerged_sand_gradient": Key("str", "Pressure gradient of submerged sand with a full support: "
+                                   "corrected (eq 5 with the corrective matrix, exact for a linear "
+                                   "field on a deformed lattice; docs/rheology.md) or eq5 (the "
+                                   "paper's, as everywhere else).", default="corrected",
+                                   choices=("corrected", "eq5")),
     "restitution": Key("float", "Coefficient of restitution of the pairwise collision.", default=0.2,
                        min=0.0, max=1.0),
     "wall_slip": Key("str", "Velocity condition at the wall face.", default="no-slip",
