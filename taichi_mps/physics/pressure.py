@@ -12,6 +12,8 @@ Three passes per step, at the predicted positions r*:
 3. `pressure_correction`: u' = -dt grad(p)/rho_i with eq 5 and p_hat = min over i and its neighbours
    (eq 6), divided by the particle's own density; plus the bulk-viscous force, and the pairwise
    collision (Lee et al. 2011) of particles closer than `coll_dist` that approach each other.
+   Submerged sand with a full support takes eq 5's sum times the corrective matrix (mps.corrected,
+   `solver.submerged_sand_gradient`), exact on the deformed lattice its slow slump leaves.
    For Bingham materials it also takes the velocity gradient (eq 5 applied to u*, walls at their
    mirrored no-slip velocity) and the kernel-averaged effective pressure, both over the grains'
    own neighbours (Bingham and wall particles: water flowing past the sand neither shears its
