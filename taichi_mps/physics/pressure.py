@@ -140,6 +140,10 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
         psum = p[i]
         wsum = 1.0
         bingham = P.yield_stress and mat_kind[mat[i]] == BINGHAM
+        pw = 0.0
+        if bingham:
+            pw = pore_pressure(P, top, xi)
+        correct = bingham and P.sand_corrected and pw > 0.0    # submerged sand: mps.corrected below
         inv_di = 1.0 / face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
         mui = mu[i]
         li = lap_old[i]
@@ -168,7 +172,7 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
                         plain += dv * w
                         hyper += (lap_old[j] - li) * w
                         mirror += mirror_pair(si, slip[j], ui, vel[j]) * w
-                if bingham:
+                if correct:
                     moment += moment_term(d, r2, w)
                     ni += w
                 if bingham and (j < nw or mat_kind[mat[j]] == BINGHAM):
@@ -193,10 +197,7 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
                             share = mat_rho[mat[j]] / (mat_rho[mat[i]] + mat_rho[mat[j]])
                         coll += (1.0 + P.restitution) * share * vn * d / r
         gp = a - phat * b
-        pw = 0.0
-        if bingham:
-            pw = pore_pressure(P, top, xi)
-        if bingham and P.sand_corrected and ni > FULL_SUPPORT * P.n0 and pw > 0.0:
+        if correct and ni > FULL_SUPPORT * P.n0:
             # submerged sand: its slow slump deforms the lattice affinely and keeps it so; eq 5 then
             # over-weights the compressed direction, carries the weight at too low a pressure and
             # reads the sideways drive low (docs/rheology.md, "Under water")
