@@ -1,17 +1,19 @@
 """Whether a sand parcel sinks through still water (issue 4, docs/rheology-investigations.md, "What
 holds sand against water at the particle scale"): one sand particle and a 2 x 2 block of them (density
 1990 kg/m^3, phi = 30) released at rest 4 cm under the surface of a 20 cm tank of water at 5 mm, run
-for 0.6 s, with the default dissipation and with the hyperviscosity switched off (water only, then
-sand too), and what each parcel's depth does.
+for 0.6 s, with the defaults, without the settling of suspended sand (`settling_velocity = 0`), and
+without it and the hyperviscosity (water only, then sand too), and what each parcel's depth does.
 
 A parcel of the saturated mixture d wide carries a buoyant weight (rho - rho_w) g per unit volume and
 nothing else holds it, so in the continuum it sinks at some sqrt(g d (rho - rho_w) / rho_w), 0.22 m/s
-for d = l0, and the grains it stands for (0.2-1 mm of quartz) settle at 0.02-0.13 m/s. What it does
-here is what the particle-scale damping allows (2026-12-15: 0.16 and 0.60 cm/s with the defaults,
-0.93 and 4.8 with the water's hyperviscosity off, 5.4 and 13.4 with none).
+for d = l0, and the grains it stands for (0.2-1 mm of quartz) settle at 0.02-0.13 m/s. By itself the
+flow lets it sink only as fast as the particle-scale damping allows (2026-12-15: 0.16 and 0.60 cm/s
+without the settling exchange, 0.93 and 4.8 with the water's hyperviscosity off as well, 5.4 and 13.4
+with none); the settling exchange (physics/settling.py) takes both down at the settling velocity
+(5.0 cm/s for the default 0.05 m/s).
 
 Run on purpose (about a minute a case on two cores):
-python bench/lone_grain.py [--cases default water_off all_off] [--end 0.6]
+python bench/lone_grain.py [--cases default no_settling water_off all_off] [--end 0.6]
 """
 import argparse
 import sys
@@ -65,8 +67,10 @@ every = 0.1
 snapshots = true
 """
 
-CASES = {"default": [], "water_off": ["solver.hyperviscosity=0.0"],
-         "all_off": ["solver.hyperviscosity=0.0", "solver.granular_hyperviscosity=0.0"]}
+NO_SETTLING = "materials.sand.settling_velocity=0.0"
+CASES = {"default": [], "no_settling": [NO_SETTLING],
+         "water_off": [NO_SETTLING, "solver.hyperviscosity=0.0"],
+         "all_off": [NO_SETTLING, "solver.hyperviscosity=0.0", "solver.granular_hyperviscosity=0.0"]}
 
 
 def run(case, end):

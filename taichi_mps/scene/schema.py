@@ -181,9 +181,9 @@ MATERIAL = Table("materials", "A material, named by the table: [materials.water]
                       "Newtonian material lighter than this one; \"none\": dry sand (total pressure).",
                       default="auto"),
     "settling_velocity": Key("float", "Bingham with a pore fluid: the speed at which a pocket of pore fluid "
-                             "trapped in the sand rises out of it as the grains settle into it (their "
-                             "settling velocity; 0.05 m/s: medium sand of about 0.35 mm); 0 keeps pockets "
-                             "in place.", "m/s", default=0.05, min=0.0, max=10.0),
+                             "trapped in the sand rises out of it as the grains settle into it, and at "
+                             "which sand suspended in the water sinks through it (their settling "
+                             "velocity; 0.05 m/s: medium sand of about 0.35 mm); 0 keeps both in place.", "m/s", default=0.05, min=0.0, max=10.0),
     "color": Key("color", "Colour in videos: \"#rrggbb\" or [r, g, b] (0-255).", default=None,
                  default_doc="by name: water blue, sand ochre, else a palette"),
 }, named=True, required=True)
