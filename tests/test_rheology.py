@@ -229,11 +229,11 @@ def test_poured_heap_stands_at_the_friction_angle(ti_session, tmp_path, phi):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=False, raises=AssertionError,
-                   reason="issue 4: under water the poured heap keeps a steep toe: flanks 5.6 / 37.2 deg "
-                   "for phi = 30 (2026-12-15, one pour, loose grains beside the steep left toe; 23.8 / 47.0 "
-                   "with eq 5); two pours run on to 6 s stand at 33.3 / 40.3 and 37.7 / 39.4 deg, still "
-                   "settling (docs/rheology-investigations.md); not strict, because the flank fit under "
-                   "water swings by 10-25 deg with a few loose grains")
+                   reason="issue 4: under water the poured heap is still settling at 4 s: flanks 14.0 / 30.3 "
+                   "deg for phi = 30, a clump standing at the left toe (2026-12-15, with suspended sand "
+                   "sinking; 5.6 / 37.2 before, loose grains beside a steep toe); run on to 6 s the same "
+                   "pour is a rounded heap at 32.5 / 37.8 deg (docs/rheology-investigations.md); not "
+                   "strict, because the flank fit under water swings by 10-25 deg from pour to pour")
 def test_poured_heap_under_water_stands_at_the_friction_angle(ti_session, tmp_path):
     """The same under water (issue 4): scenes/sand_pile_underwater.toml, phi = 30, 5 mm, one pour
     (15-40 minutes on two cores): the heap's mean flank within 3 degrees of phi and each flank within
