@@ -91,7 +91,8 @@ class Simulation:
         self.ncol = int(math.ceil((hi[0] - lo[0]) / l0)) + 1
         self.water_top = ti.ndarray(self.state.real, self.ncol)
         self.sand_top = ti.ndarray(self.state.real, self.ncol)     # the sand's surface, same columns
-        # pockets of pore fluid trapped in submerged sand rise out of it (settling.py)
+        # pockets of pore fluid trapped in submerged sand rise out of it, and sand suspended in the
+        # pore fluid sinks through it (settling.py)
         self.settling = None
         if self.gravity.any():
             self.settling = Settling.make(self.capacity, l0, self.pore_mat, self.rheology[0],
