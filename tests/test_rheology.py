@@ -227,23 +227,35 @@ def test_poured_heap_stands_at_the_friction_angle(ti_session, tmp_path, phi):
         assert abs(a - phi) < 6.0, f"a flank at {a:.1f} deg for phi = {phi:g} ({flanks})"
 
 
+# 2026-12-24, one pour each at the scene's 4 s, run on to 6 s (docs/rheology-investigations.md, "The
+# poured heap under water at phi = 25 and 35"): phi = 25 stands at 33.8 / 38.7 deg at 4 s and
+# 29.7 / 37.2 at 6 s, a dome with steep toes, creeping down at about 1 cm/s; phi = 35 at 52.3 / 46.2 at
+# 4 s (an 11-particle clump off its right flank) and 39.6 / 34.8 at 6 s, whose mean (37.2) is within
+# the bound. The scene's phi = 30 (2026-12-15): 14.0 / 30.3 and 24.9 / 36.5 at 4 s, 32.5 / 37.8 and
+# 23.3 / 33.5 at 6 s. Under water the heaps settle for seconds after the pour and stand steep at 4 s.
+# Not strict: the flank fit under water swings by 10-25 deg from pour to pour.
+UNDERWATER_REPOSE_SHORTFALLS = {
+    25.0: "issue 4: under water the phi = 25 heap stands at 33.8 / 38.7 deg at 4 s and 29.7 / 37.2 at "
+          "6 s, a dome with steep toes still creeping down (2026-12-24, docs/rheology.md)",
+    35.0: "issue 4: under water the phi = 35 heap stands at 52.3 / 46.2 deg at 4 s, still settling; by "
+          "6 s it is at 39.6 / 34.8 (2026-12-24, docs/rheology.md)"}
+UNDERWATER_REPOSE_AT_TOLERANCE = {25.0, 35.0}
+
+
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, raises=AssertionError,
-                   reason="issue 4: under water the poured heap is still settling at 4 s: flanks 14.0 / 30.3 "
-                   "deg for phi = 30, a clump standing at the left toe (2026-12-15, with suspended sand "
-                   "sinking; 5.6 / 37.2 before, loose grains beside a steep toe); run on to 6 s the same "
-                   "pour is a rounded heap at 32.5 / 37.8 deg (docs/rheology-investigations.md); not "
-                   "strict, because the flank fit under water swings by 10-25 deg from pour to pour")
-def test_poured_heap_under_water_stands_at_the_friction_angle(ti_session, tmp_path):
-    """The same under water (issue 4): scenes/sand_pile_underwater.toml, phi = 30, 5 mm, one pour
-    (15-40 minutes on two cores): the heap's mean flank within 3 degrees of phi and each flank within
-    6, as for the dry heap. The gentler guard of the submerged strength is the slope test below."""
-    r = V.repose(tmp_path, 30.0, scene_name="sand_pile_underwater")
+@pytest.mark.parametrize("phi", with_shortfalls((25.0, 35.0), UNDERWATER_REPOSE_SHORTFALLS,
+                                                UNDERWATER_REPOSE_AT_TOLERANCE, raises=AssertionError))
+def test_poured_heap_under_water_stands_at_the_friction_angle(ti_session, tmp_path, phi):
+    """The same under water (issue 4): scenes/sand_pile_underwater.toml at phi = 25 and 35, 5 mm, one
+    pour each (20-40 minutes on two cores): the heap's mean flank within 3 degrees of phi and each
+    flank within 6, as for the dry heap. The gentler guard of the submerged strength is the slope test
+    below."""
+    r = V.repose(tmp_path, phi, scene_name="sand_pile_underwater")
     flanks = f"{r['left']:.1f} and {r['right']:.1f}"
     assert np.isfinite(r["left"]) and np.isfinite(r["right"]), f"a flank could not be measured: {flanks}"
-    assert abs(r["angle"] - 30.0) < 3.0, f"flanks at {flanks} deg under water, for phi = 30"
+    assert abs(r["angle"] - phi) < 3.0, f"flanks at {flanks} deg under water, for phi = {phi:g}"
     for a in (r["left"], r["right"]):
-        assert abs(a - 30.0) < 6.0, f"a flank at {a:.1f} deg under water ({flanks}), for phi = 30"
+        assert abs(a - phi) < 6.0, f"a flank at {a:.1f} deg under water ({flanks}), for phi = {phi:g}"
 
 
 # 2026-12-15, with the corrected gradient of submerged sand: phi = 25 comes to rest at 25.9 / 24.3 deg,
