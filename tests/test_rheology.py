@@ -219,15 +219,22 @@ def test_poured_heap_stands_at_the_friction_angle(ti_session, tmp_path, phi):
     spacing, two pours whose inlets differ by a micrometre, 3-6 minutes each) builds heaps whose flanks
     lie on average within 3 degrees of phi; a single flank scatters by 2-3 deg from pour to pour
     (docs/rheology.md), so each is held to 6."""
-    r = V.repose_runs(tmp_path, phi)
-    assert all(np.isfinite(r["flanks"])), f"a flank could not be measured: {r['flanks']}"
-    flanks = ", ".join(f"{a:.1f}" for a in r["flanks"])
-    assert abs(r["angle"] - phi) < 3.0, f"flanks at {flanks} deg, mean {r['angle']:.1f}, for phi = {phi:g}"
-    for a in r["flanks"]:
-        assert abs(a - phi) < 6.0, f"a flank at {a:.1f} deg for phi = {phi:g} ({flanks})"
+    _heap_flanks_near_phi(V.repose_runs(tmp_path, phi)["flanks"], phi, "dry")
 
 
-# 2026-12-24, one pour each at the scene's 4 s, run on to 6 s (docs/rheology-investigations.md, "The
+def _heap_flanks_near_phi(flanks, phi, where):
+    """The repose criterion of issue 4: every flank measured, their mean within 3 degrees of phi and
+    each flank within 6."""
+    text = ", ".join(f"{a:.1f}" for a in flanks)
+    assert all(np.isfinite(flanks)), f"a flank of the {where} heap could not be measured: {text}"
+    mean = float(np.mean(flanks))
+    assert abs(mean - phi) < 3.0, f"the {where} heap's flanks at {text} deg, mean {mean:.1f}, for phi = {phi:g}"
+    for a in flanks:
+        assert abs(a - phi) < 6.0, f"a flank of the {where} heap at {a:.1f} deg for phi = {phi:g} ({text})"
+
+
+# 2026-12-24, one pour each, the scene's run on to 6 s with snapshots every 0.25 s (the output times move
+# the steps, so the test's own 4 s run is another sample; docs/rheology-investigations.md, "The
 # poured heap under water at phi = 25 and 35"): phi = 25 stands at 33.8 / 38.7 deg at 4 s and
 # 29.7 / 37.2 at 6 s, a dome with steep toes, creeping down at about 1 cm/s; phi = 35 at 52.3 / 46.2 at
 # 4 s (an 11-particle clump off its right flank) and 39.6 / 34.8 at 6 s, whose mean (37.2) is within
@@ -251,11 +258,7 @@ def test_poured_heap_under_water_stands_at_the_friction_angle(ti_session, tmp_pa
     flank within 6, as for the dry heap. The gentler guard of the submerged strength is the slope test
     below."""
     r = V.repose(tmp_path, phi, scene_name="sand_pile_underwater")
-    flanks = f"{r['left']:.1f} and {r['right']:.1f}"
-    assert np.isfinite(r["left"]) and np.isfinite(r["right"]), f"a flank could not be measured: {flanks}"
-    assert abs(r["angle"] - phi) < 3.0, f"flanks at {flanks} deg under water, for phi = {phi:g}"
-    for a in (r["left"], r["right"]):
-        assert abs(a - phi) < 6.0, f"a flank at {a:.1f} deg under water ({flanks}), for phi = {phi:g}"
+    _heap_flanks_near_phi([r["left"], r["right"]], phi, "submerged")
 
 
 # 2026-12-15, with the corrected gradient of submerged sand: phi = 25 comes to rest at 25.9 / 24.3 deg,
