@@ -233,13 +233,11 @@ def _heap_flanks_near_phi(flanks, phi, where):
         assert abs(a - phi) < 6.0, f"a flank of the {where} heap at {a:.1f} deg for phi = {phi:g} ({text})"
 
 
-# 2026-12-24, one pour each, the scene's run on to 6 s with snapshots every 0.25 s (the output times move
-# the steps, so the test's own 4 s run is another sample; docs/rheology-investigations.md, "The
-# poured heap under water at phi = 25 and 35"): phi = 25 stands at 33.8 / 38.7 deg at 4 s and
-# 29.7 / 37.2 at 6 s, a dome with steep toes, creeping down at about 1 cm/s; phi = 35 at 52.3 / 46.2 at
-# 4 s (an 11-particle clump off its right flank) and 39.6 / 34.8 at 6 s, whose mean (37.2) is within
-# the bound. The scene's phi = 30 (2026-12-15): 14.0 / 30.3 and 24.9 / 36.5 at 4 s, 32.5 / 37.8 and
-# 23.3 / 33.5 at 6 s. Under water the heaps settle for seconds after the pour and stand steep at 4 s.
+# The numbers in the reasons: one pour each (2026-12-24), the scene's run on to 6 s with snapshots every
+# 0.25 s; the output times move the steps, so the test's own 4 s run is another sample
+# (docs/rheology-investigations.md, "The poured heap under water at phi = 25 and 35"). At phi = 35 an
+# 11-particle clump stands off the right flank at 4 s; at 6 s the mean (37.2) is within the bound. The
+# scene's phi = 30 (2026-12-15): 14.0 / 30.3 and 24.9 / 36.5 at 4 s, 32.5 / 37.8 and 23.3 / 33.5 at 6 s.
 # Not strict: the flank fit under water swings by 10-25 deg from pour to pour.
 UNDERWATER_REPOSE_SHORTFALLS = {
     25.0: "issue 4: under water the phi = 25 heap stands at 33.8 / 38.7 deg at 4 s and 29.7 / 37.2 at "
