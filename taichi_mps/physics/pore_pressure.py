@@ -169,9 +169,10 @@ def _climb(P: StepParams, nw, n, pos: ti.template(), vel: ti.template(), mat: ti
                 support = ti.max(support, below[c - 1])
             if c < P.ncol - 1:
                 support = ti.max(support, below[c + 1])
-            resting = not _pushing_water(P, mat_rho[mat[i]], pore_pressure(P, water, x), vel[i])
-            if support > 0.5 * NO_LEVEL and x.y - (support - 0.5 * P.l0) < CONTACT * P.l0 and resting:
-                ti.atomic_max(top[c], x.y + 0.5 * P.l0)
+            if support > 0.5 * NO_LEVEL and x.y - (support - 0.5 * P.l0) < CONTACT * P.l0:
+                # the pore pressure is looked up only for a particle in contact
+                if not _pushing_water(P, mat_rho[mat[i]], pore_pressure(P, water, x), vel[i]):
+                    ti.atomic_max(top[c], x.y + 0.5 * P.l0)
 
 
 @ti.kernel
