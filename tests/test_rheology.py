@@ -180,6 +180,27 @@ def test_flank_measure_recovers_a_known_slope_past_a_dipping_plateau(angle):
     assert np.isnan(V.profile_flanks(xc[:3], h[:3])[0])     # fewer than three columns: nan
 
 
+@pytest.mark.parametrize("l0", [0.005, 0.0025])
+def test_shape_exponent_tells_a_cone_from_a_yield_stress_dome(l0):
+    """validation.profile_shape_exponents on lattice heaps 7 cm high on a 30 cm base (column heights in
+    whole rows, as a run's are): a cone gives h ~ s^1 and Nye's dome of a constant yield stress, h^2
+    proportional to s, gives s^0.5, each flank to 0.12 (the rows bias a cone low by up to 0.11 at
+    5 mm), and every cone flank reads at least 0.3 above every dome flank."""
+    half, top = 0.15, 0.07
+    x, y = (a.ravel() for a in np.meshgrid(np.arange(0.5, 2 * half / l0) * l0, np.arange(0.5, 40) * l0))
+    s = half - np.abs(x - half)
+    read = {}
+    for shape, exponent in (("cone", 1.0), ("dome", 0.5)):
+        h = top * (s / half if shape == "cone" else np.sqrt(s / half))
+        xc, hc = V.column_profile(np.column_stack([x, y])[y < h], l0)
+        assert hc.max() == pytest.approx(top, abs=l0)
+        read[shape] = V.profile_shape_exponents(xc, hc, l0)
+        for n in read[shape]:
+            assert n == pytest.approx(exponent, abs=0.12)
+    assert min(read["cone"]) - max(read["dome"]) > 0.3
+    assert all(np.isnan(V.profile_shape_exponents(xc[:3], hc[:3], l0)))
+
+
 def test_the_heap_is_its_contiguous_body():
     """validation.contiguous_body keeps the heap and drops grains resting apart from it: a lattice
     heap at 30 deg with one grain hanging 6 spacings above the ground just beyond its toe (which alone

@@ -14,7 +14,7 @@ from .incline import (INCLINE_WINDOW, bagnold_inertial_number, bagnold_velocity,
     incline_profile, inertial_friction, profile_exponent)
 from .collapse import (COLLAPSE_COARSE, COLLAPSE_END, COLLAPSE_FINE, granular_collapse,
     lube_runout, settling_times)
-from .heaps import (REPOSE_SHIFTS, contiguous_body, flank_angles, heap_measure, profile_flanks,
-    repose, repose_runs, repose_summary, slope_slump)
+from .heaps import (REPOSE_SHIFTS, column_profile, contiguous_body, flank_angles, heap_measure,
+    profile_flanks, profile_shape_exponents, repose, repose_runs, repose_summary, slope_slump)
 from .hopper import (HOPPER_LIQUID, HOPPER_LIQUID_RESOLVED, LIQUID_FIT_END, beverloo_fit,
     discharge_quarters, hopper_discharge, hopper_level, hopper_sound_speed)

@@ -47,13 +47,41 @@ def flank_angles(pos, l0, low=0.1, stop=0.7):
     """Slopes of a heap's two flanks, in degrees: the surface height of each column one spacing wide
     (its highest particle plus half a spacing), and a straight line fitted to each flank
     (profile_flanks)."""
+    return profile_flanks(*column_profile(pos, l0), low, stop)
+
+
+def column_profile(pos, l0):
+    """A heap's surface profile: the centres xc of the occupied columns one spacing wide, in order of
+    x, and each column's height h (its highest particle plus half a spacing)."""
     x, y = pos[:, 0], pos[:, 1]
     edges = np.arange(x.min(), x.max() + l0, l0)
     k = np.digitize(x, edges) - 1
     cols = np.unique(k)
     xc = edges[cols] + 0.5 * l0
     h = np.array([y[k == c].max() for c in cols]) + 0.5 * l0
-    return profile_flanks(xc, h, low, stop)
+    return xc, h
+
+
+def profile_shape_exponents(xc, h, l0, low=0.3, high=0.9):
+    """How each flank of a profile h(xc) curves: the exponent n of h ~ s^n fitted (in logs) over the
+    columns between ``low`` and ``high`` of the summit's height, s the distance from the toe (the
+    outer edge of the outermost column). A cone has n = 1; a heap of a strength that does not grow with
+    depth (a constant yield stress c) spreads to Nye's dome h^2 = 2 c s / (rho' g), n = 1/2
+    (docs/rheology-investigations.md, "Its shape is a dome"). The column heights come in whole rows,
+    and near the toe a row is a large part of the height: a lattice cone 7 cm high reads 0.89-0.95 at
+    5 mm and 0.93-0.97 at 2.5 mm over the default band (0.78-0.86 and 0.89-0.97 from 10 % up), a dome
+    0.50 at both. nan for a side with fewer than three such columns."""
+    xc, h = np.asarray(xc, float), np.asarray(h, float)
+    top, summit = h.max(), int(np.argmax(h))
+    out = []
+    for walk, toe in ((range(0, summit), xc[0] - 0.5 * l0), (range(len(h) - 1, summit, -1),
+                                                              xc[-1] + 0.5 * l0)):
+        sel = [i for i in walk if low * top < h[i] < high * top]
+        if len(sel) < 3:
+            out.append(math.nan)
+            continue
+        out.append(float(np.polyfit(np.log(np.abs(xc[sel] - toe)), np.log(h[sel]), 1)[0]))
+    return out
 
 
 def profile_flanks(xc, h, low=0.1, stop=0.7):

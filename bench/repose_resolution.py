@@ -1,0 +1,133 @@
+"""The heap poured under water against the spacing (issue 4, docs/rheology-investigations.md, "The
+poured heap under water at 2.5 mm"): scenes/sand_pile_underwater.toml (or sand_heap, dry) at each
+friction angle, spacing and inlet offset asked for, with snapshots every 0.25 s, and for every
+snapshot from --from on the measures of the heap's contiguous body:
+
+- its flanks as the repose tests fit them (validation.flank_angles) and the angle of the line from
+  each toe to the summit (a cone's flank; a dome's is gentler than its toe);
+- the summit's height and the base's width;
+- the shape exponent of each flank, h ~ s^n (validation.profile_shape_exponents: a cone 1, a dome of
+  a strength that does not grow with depth 1/2);
+- the largest and the 90th-percentile sand speed, the grains apart from the body, and the water
+  particles lying more than a spacing under the heap's surface (pockets).
+
+Each run writes a checkpoint every 0.25 s and an interrupted one is resumed, so a run too long for
+one sitting goes on where it stopped; a completed one is measured again, not rerun. On two cores the
+5 mm pour takes 15-40 minutes, the 2.5 mm one some three hours; on a GPU pass --arch gpu.
+
+Run on purpose:
+python bench/repose_resolution.py [--phi 25 35] [--spacing 0.005 0.0025] [--shift 0 1e-6]
+    [--scene sand_pile_underwater] [--end 4.0] [--from 2.5] [--arch cpu] [--root DIR]
+    [--set KEY=VALUE ...]
+python bench/repose_resolution.py --measure RUN_DIR [RUN_DIR ...]    # measure finished runs only
+"""
+import argparse
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+COLUMNS = ("t [s]", "flanks [deg]", "toe-summit [deg]", "summit [cm]", "base [cm]", "n", "v max [cm/s]",
+           "v90 [mm/s]", "apart", "pockets")
+
+
+def measure_snapshot(z, l0, after):
+    """The measures of one snapshot (a dict of arrays, as np.load gives), or None before ``after``."""
+    from taichi_mps import validation as V
+    t = float(z["time"])
+    if t < after - 1e-9:
+        return None
+    names, mat = list(z["material_names"]), z["material"]
+    sand = mat == names.index("sand")
+    pos, vel = z["position"][sand], z["velocity"][sand]
+    body = V.contiguous_body(pos, l0)
+    left, right = V.flank_angles(pos[body], l0)
+    xc, h = V.column_profile(pos[body], l0)
+    summit = int(np.argmax(h))
+    toe_l, toe_r = xc[0] - 0.5 * l0, xc[-1] + 0.5 * l0
+    chord = [math.degrees(math.atan(h[summit] / max(xc[summit] - toe_l, l0))),
+             math.degrees(math.atan(h[summit] / max(toe_r - xc[summit], l0)))]
+    pockets = 0
+    if "water" in names:
+        w = z["position"][mat == names.index("water")]
+        under = np.interp(w[:, 0], xc, h, left=0.0, right=0.0)
+        pockets = int(((w[:, 1] < under - l0) & (w[:, 0] > toe_l) & (w[:, 0] < toe_r)).sum())
+    speed = np.linalg.norm(vel, axis=1)
+    return {"t": t, "flanks": (left, right), "chord": chord, "summit": float(h.max()),
+            "base": float(toe_r - toe_l), "n": V.profile_shape_exponents(xc, h, l0),
+            "vmax": float(speed.max()), "v90": float(np.percentile(speed, 90)),
+            "apart": int((~body).sum()), "pockets": pockets}
+
+
+def measure_run(run_dir, after=2.5):
+    """The measures of every snapshot of a run from ``after`` on (its spacing from run.json)."""
+    from taichi_mps import validation as V
+    l0 = V.json_load(Path(run_dir) / "run.json")["spacing"]
+    rows = [measure_snapshot(z, l0, after) for z in V.snapshots(run_dir)]
+    return l0, [r for r in rows if r is not None]
+
+
+def table(run_dir, l0, rows):
+    pair = lambda a: " / ".join("nan" if math.isnan(v) else f"{v:.1f}" for v in a)
+    out = [f"{run_dir} (l0 = {l0 * 1000:g} mm)", "| " + " | ".join(COLUMNS) + " |",
+           "|" + "---|" * len(COLUMNS)]
+    for r in rows:
+        n = " / ".join("nan" if math.isnan(v) else f"{v:.2f}" for v in r["n"])
+        out.append(f"| {r['t']:.2f} | {pair(r['flanks'])} | {pair(r['chord'])} | {100 * r['summit']:.2f} | "
+                   f"{100 * r['base']:.1f} | {n} | {100 * r['vmax']:.2f} | {1000 * r['v90']:.2f} | "
+                   f"{r['apart']} | {r['pockets']} |")
+    return "\n".join(out)
+
+
+def pour(root, scene, phi, l0, shift, end, arch, extra):
+    """Run (or resume, or leave as it is if completed) one pour; returns its run folder."""
+    from taichi_mps import validation as V
+    from taichi_mps.scene.load import load_scene
+    out = Path(root) / f"{scene}_phi{phi:g}_l{l0 * 1000:g}mm_dx{shift:g}"
+    if V.completed(out):
+        return out
+    base = load_scene(V.SCENES / f"{scene}.toml")
+    x0, y0 = base.emitters[0]["position"]
+    cli = [sys.executable, "-m", "taichi_mps", "run", "--arch", arch, "--no-video"]
+    sets = [f"scene.spacing={l0!r}", f"scene.end_time={end!r}", f"materials.sand.friction_angle={phi!r}",
+            "output.every=0.25", "output.snapshots=true",
+            f"emitters.0.position=[{x0 + shift:.9g}, {y0:.9g}]", *extra]
+    if (out / "checkpoint.npz").exists():
+        cmd = cli + ["--resume", str(out), "--end-time", repr(end)]
+    else:
+        cmd = cli + [str(V.SCENES / f"{scene}.toml"), "--out", str(out), "--checkpoint-every", "0.25"]
+    for s in sets:
+        cmd += ["--set", s]
+    print(" ".join(cmd), flush=True)
+    code = subprocess.call(cmd, cwd=ROOT)
+    if code != 0:
+        raise SystemExit(f"{out}: the run ended with exit code {code}")
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--phi", type=float, nargs="+", default=[25.0])
+    ap.add_argument("--spacing", type=float, nargs="+", default=[0.005, 0.0025])
+    ap.add_argument("--shift", type=float, nargs="+", default=[0.0])
+    ap.add_argument("--scene", default="sand_pile_underwater")
+    ap.add_argument("--end", type=float, default=4.0)
+    ap.add_argument("--from", dest="after", type=float, default=2.5)
+    ap.add_argument("--arch", default="cpu")
+    ap.add_argument("--root", default="out/repose_resolution")
+    ap.add_argument("--set", action="append", default=[], dest="extra", metavar="KEY=VALUE")
+    ap.add_argument("--measure", nargs="+", metavar="RUN_DIR", help="only measure these runs")
+    args = ap.parse_args()
+    dirs = args.measure or [pour(args.root, args.scene, phi, l0, dx, args.end, args.arch, args.extra)
+                            for phi in args.phi for l0 in args.spacing for dx in args.shift]
+    for d in dirs:
+        print(table(d, *measure_run(d, args.after)), "\n", flush=True)
+
+
+if __name__ == "__main__":
+    main()
