@@ -303,7 +303,7 @@ class Simulation:
         (the implicit solve's scratch vectors too, where it is on)."""
         b = self.state.bytes_per_particle() + self.grid.bytes_per_particle() + self.lists.bytes_per_particle()
         if self.implicit is not None:
-            b += self.implicit.bytes_per_particle()
+            b += self.implicit.bytes_per_particle(self.lists.slots_per_particle())
         if self.settling is not None:
             b += self.settling.bytes_per_particle()
         return b
