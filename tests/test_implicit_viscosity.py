@@ -1,5 +1,5 @@
 """The implicit viscous solve (physics/implicit_viscosity.py): its iterations apply the operator K
-from per-slot viscosities and weights and per-row wall coefficients stored once a solve (cache_row, cached_row), and
+from per-slot weights and per-row wall coefficients stored once a solve (cache_row, cached_row), and
 that must be the operator of operator_row bit for bit, or the solve (and every sand run) would change
 with the caching."""
 import numpy as np
@@ -19,7 +19,7 @@ def test_the_cached_operator_is_the_operator_bit_for_bit(ti_session):
 
     @ti.kernel
     def rows(ga: Arr, pa: Arr, nw: ti.i32, n: ti.i32, nbr: Arr, first: Arr, pos: VecArr, mat: Arr,
-             mu: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr, slot_w: VecArr, wall_coef: Arr,
+             mu: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr, slot_w: Arr, wall_coef: Arr,
              x: VecArr, direct: VecArr, cached: VecArr):
         g = grid_info(ga)
         P = step_params(pa, 0.0)
@@ -31,7 +31,7 @@ def test_the_cached_operator_is_the_operator_bit_for_bit(ti_session):
             if mat[i] >= 0:
                 direct[i] = operator_row(g, P, i, nw, nbr, first, pos, mat, mu, wnear, wall_normal,
                                          wall_depth, x)[0]
-                cached[i] = cached_row(i, nbr, first, slot_w, wall_coef, x)
+                cached[i] = cached_row(i, nbr, first, mu, slot_w, wall_coef, x)
 
     scene = load_scene(SCENES / "sand_slope_underwater.toml", ["scene.spacing=0.01"])
     sim = Simulation(scene, build_particles(scene))
@@ -45,7 +45,7 @@ def test_the_cached_operator_is_the_operator_bit_for_bit(ti_session):
     x = ti.Vector.ndarray(2, s.real, s.pos.shape[0])
     x.from_numpy(np.random.default_rng(4).standard_normal((s.pos.shape[0], 2)).astype(s.np_real))
     direct, cached = (ti.Vector.ndarray(2, s.real, s.pos.shape[0]) for _ in range(2))
-    slot_w = ti.Vector.ndarray(2, s.real, L.nbr.shape[0])
+    slot_w = ti.ndarray(s.real, L.nbr.shape[0])
     wall_coef = ti.ndarray(s.real, s.pos.shape[0])
     rows(sim.grid.info, sim.step_array, nw, n, L.nbr, L.first, s.pos, s.mat, s.mu, s.wnear,
          s.wall_normal, s.wall_depth, slot_w, wall_coef, x, direct, cached)

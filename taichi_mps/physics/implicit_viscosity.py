@@ -15,12 +15,13 @@ The time step is then set by the acoustic and advective limits alone.
 The dot products of CG are summed in a fixed order (per-particle terms, then sums over fixed chunks of
 particles, then a serial sum of the chunks), never by float atomics whose order follows thread timing:
 the iterates, and so every run of a scene, are reproducible bit for bit (solver.deterministic).
-The pair coefficients do not change during a solve: `start_cg` stores each neighbour slot's
-harmonic-mean viscosity mu_ij and weight w_ij (w = 0 out of range) and each row's wall coefficient
-mu_i sum beta_j w_ij, and the iterations apply K from them (`cached_row`) with the same operations in
-the same order as `operator_row`, so the iterates are those of the uncached operator bit for bit,
-without a distance, a square root, a division or a wall lookup per pair and iteration (the solve was
-80 % of a step of a poured heap under water at 2.5 mm).
+The pair weights do not change during a solve: `start_cg` stores each neighbour slot's weight w_ij
+(0 out of range and for walls) and each row's wall coefficient mu_i sum beta_j w_ij, and the iterations
+apply K from them (`cached_row`) with the same operations in the same order as `operator_row`, so the
+iterates are those of the uncached operator bit for bit, without a distance, a square root or a wall
+lookup per pair and iteration: a step of the poured heap under water at 2.5 mm (17k particles), 80 %
+of it the solve, is 15-25 % shorter on two cores, for 4 bytes per list slot (about 150 per particle).
+Storing mu_ij per slot as well (no division per pair) gained nothing measurable on the CPU.
 One kernel launch (`cg_iterations`) makes CG_BLOCK iterations: its top-level loops run one after
 another, the scalars alpha and beta pass between them through a small array, each iteration runs only
 while the solve is still active (the stopping test is made on the device), and the host reads back the
@@ -77,9 +78,9 @@ def operator_row(g: GridInfo, P: StepParams, i, nw, nbr: ti.template(), first: t
 def cache_row(g: GridInfo, P: StepParams, i, nw, nbr: ti.template(), first: ti.template(),
               pos: ti.template(), mu: ti.template(), wnear: ti.template(), wall_normal: ti.template(),
               wall_depth: ti.template(), slot_w: ti.template(), wall_coef: ti.template()):
-    """Row i's constants of K for one solve: slot_w[m] = (mu_ij, w_ij) of each moving neighbour in range
-    ((0, 0) for the others), wall_coef[i] = mu_i sum_walls beta_j w_ij (0 without no-slip), as
-    operator_row forms them."""
+    """Row i's constants of K for one solve: slot_w[m] = w_ij of each moving neighbour in range (0 for
+    the others), wall_coef[i] = mu_i sum_walls beta_j w_ij (0 without no-slip), as operator_row forms
+    them."""
     re2 = P.re_l * P.re_l
     xi = pos[i]
     di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
@@ -89,30 +90,31 @@ def cache_row(g: GridInfo, P: StepParams, i, nw, nbr: ti.template(), first: ti.t
         j = nbr[m]
         d = min_image(g, pos[j] - xi)
         r2 = d.dot(d)
-        cw = ti.math.vec2(0.0, 0.0)
+        w = 0.0
         if r2 < re2:
             w = weight(ti.sqrt(r2), P.re_l)
             if j < nw:
                 bw += (1.0 + wall_depth[j] * inv_di) * w
-            else:
-                cw = ti.math.vec2(harmonic_mean(mu[i], mu[j]), w)
-        slot_w[m] = cw
+                w = 0.0
+        slot_w[m] = w
     wall_coef[i] = 0.0
     if P.no_slip:
         wall_coef[i] = mu[i] * bw
 
 
 @ti.func
-def cached_row(i, nbr: ti.template(), first: ti.template(), slot_w: ti.template(),
+def cached_row(i, nbr: ti.template(), first: ti.template(), mu: ti.template(), slot_w: ti.template(),
                wall_coef: ti.template(), x: ti.template()):
     """sum_j mu_ij (x_i - x_j) w_ij + walls for row i of K, from cache_row's constants: the sum of
     operator_row, formed by the same operations in the same order."""
+    mui = mu[i]
     xv = x[i]
     acc = ti.math.vec2(0.0, 0.0)
     for m in range(first[i], first[i + 1]):
-        cw = slot_w[m]
-        if cw[1] != 0.0:
-            acc += cw[0] * (xv - x[nbr[m]]) * cw[1]
+        w = slot_w[m]
+        if w != 0.0:
+            j = nbr[m]
+            acc += harmonic_mean(mui, mu[j]) * (xv - x[j]) * w
     return acc + wall_coef[i] * xv
 
 
@@ -120,7 +122,7 @@ def cached_row(i, nbr: ti.template(), first: ti.template(), slot_w: ti.template(
 def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first: Arr, pos: VecArr,
              mat: Arr, mat_rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr,
              vel: VecArr, acc: VecArr, x: VecArr, diag: Arr, r: VecArr, z: VecArr, p: VecArr,
-             terms: Vec64Arr, partial: Vec64Arr, sums: Arr, slot_w: VecArr, wall_coef: Arr):
+             terms: Vec64Arr, partial: Vec64Arr, sums: Arr, slot_w: Arr, wall_coef: Arr):
     """x0 = u^n; r = b - A x0 with b = rho (u + dt acc_explicit); z = r / diag; p = z;
     sums[0] = r.z and sums[1] = b.b / diag, in fixed order; the rows' constants (cache_row)."""
     g = grid_info(ga)
@@ -161,7 +163,7 @@ def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first
 def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first: Arr,
                   pos: VecArr, mat: Arr, mat_rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr,
                   wall_depth: Arr, diag: Arr, x: VecArr, r: VecArr, z: VecArr, p: VecArr, ap: VecArr,
-                  terms: Vec64Arr, partial: Vec64Arr, sums: Arr, slot_w: VecArr, wall_coef: Arr,
+                  terms: Vec64Arr, partial: Vec64Arr, sums: Arr, slot_w: Arr, wall_coef: Arr,
                   goal: ti.f64, max_iterations: ti.i32):
     """CG_BLOCK preconditioned CG iterations, each done only while the solve is active (sums[2]):
     the residual r.z (sums[0]) above ``goal``, fewer than ``max_iterations`` done (sums[3]) and no
@@ -179,7 +181,7 @@ def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, 
         for i in range(nw, n):
             t = Vec64(0.0, 0.0)
             if sums[2] > 0.0 and mat[i] >= 0:
-                kp = cached_row(i, nbr, first, slot_w, wall_coef, p)
+                kp = cached_row(i, nbr, first, mu, slot_w, wall_coef, p)
                 api = mat_rho[mat[i]] * p[i] + coef * kp
                 ap[i] = api
                 t[0] = p[i].dot(api)
@@ -269,7 +271,7 @@ class ImplicitViscosity:
         self.partial = ti.Vector.ndarray(2, ti.f64, capacity // SUM_CHUNK + 1)
         self.wall_coef = ti.ndarray(real, capacity)
         self.real = real
-        self.slot_w = None        # (mu_ij, w_ij) per neighbour-list slot, sized to the lists (_slots)
+        self.slot_w = None        # w_ij per neighbour-list slot, sized to the lists (_slots)
         self.tolerance = tolerance
         self.max_iterations = max_iterations
         self.iterations = 0       # total over the run
@@ -277,15 +279,15 @@ class ImplicitViscosity:
 
     def bytes_per_particle(self, slots_per_particle=0.0):
         """Scratch bytes per particle slot: x, r, z, p, ap; diag and the wall coefficients; the f64
-        terms; and (mu_ij, w_ij) per neighbour slot (``slots_per_particle`` of them)."""
+        terms; and w_ij per neighbour slot (``slots_per_particle`` of them)."""
         real = 8 if self.x.dtype == ti.f64 else 4
-        return 5 * 2 * real + 2 * real + 2 * 8 + slots_per_particle * 2 * real
+        return 5 * 2 * real + 2 * real + 2 * 8 + slots_per_particle * real
 
     def _slots(self, nl):
-        """The per-slot coefficients, as large as the neighbour lists' storage (grown with it)."""
+        """The per-slot weights, as large as the neighbour lists' storage (grown with it)."""
         size = nl.nbr.shape[0]
         if self.slot_w is None or self.slot_w.shape[0] < size:
-            self.slot_w = ti.Vector.ndarray(2, self.real, size)
+            self.slot_w = ti.ndarray(self.real, size)
         return self.slot_w
 
     def solve(self, g, nl, P, s, dt):
