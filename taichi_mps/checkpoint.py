@@ -22,7 +22,6 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SceneError, UsageError
-from .physics.fields import PER_PARTICLE
 
 NAME = "checkpoint.npz"
 FORMAT = 1

@@ -7,7 +7,7 @@ import os
 import sys
 from pathlib import Path
 
-from .errors import Diverged, SceneError, UsageError
+from .errors import SceneError, UsageError
 
 EXIT_OK, EXIT_USAGE, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 2, 3, 130
 ARCHS = ("cpu", "gpu", "cuda", "vulkan")
