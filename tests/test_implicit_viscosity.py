@@ -1,16 +1,53 @@
-"""The implicit viscous solve (physics/implicit_viscosity.py): its iterations apply the operator K
-from per-slot weights and per-row wall coefficients stored once a solve (cache_row, cached_row), and
-that must be the operator of operator_row bit for bit, or the solve (and every sand run) would change
-with the caching."""
+"""The implicit viscous solve (physics/implicit_viscosity.py): its operator K, applied from per-slot
+weights and per-row wall coefficients stored once a solve (cache_row, cached_row), against the
+formula of the module's docstring evaluated on the host pair by pair:
+
+    K(x)_i = sum_j mu_ij (x_i - x_j) w_ij + mu_i sum_walls beta_j w_ij x_i,   beta_j = 1 + s_j / d_i,
+
+with its diagonal sum_j mu_ij w_ij + mu_i sum_walls beta_j w_ij (the Jacobi preconditioner)."""
 import numpy as np
 
+from taichi_mps.physics.params import STEP_LAYOUT
+from taichi_mps.physics.viscosity import FACE_PATCH, MIN_FACE_DISTANCE
 
-def test_the_cached_operator_is_the_operator_bit_for_bit(ti_session):
-    """Both rows of K on a submerged sand slope at 1 cm (sand at up to the viscosity cap beside water
-    at 10^-3 Pa s, tank walls under both), after a few steps, for a random vector: identical arrays."""
+
+def _reference_rows(nw, n, nbr, first, pos, mu, wnear, wall_normal, wall_depth, x, re, l0):
+    """K(x)_i and its diagonal for the moving particles i (non-periodic domain), in float64."""
+    K = np.zeros((n, 2))
+    D = np.zeros(n)
+    for i in range(nw, n):
+        di = re
+        jw = wnear[i]
+        if jw >= 0:
+            d = pos[i] - pos[jw]
+            dn = d @ wall_normal[jw]
+            if np.linalg.norm(d - dn * wall_normal[jw]) <= FACE_PATCH * l0:
+                di = dn - wall_depth[jw]
+        di = max(di, MIN_FACE_DISTANCE * l0)
+        bw = 0.0
+        for j in nbr[first[i]:first[i + 1]]:
+            r = np.linalg.norm(pos[j] - pos[i])
+            if r >= re:
+                continue
+            w = (1.0 - r / re) ** 3
+            if j < nw:
+                bw += (1.0 + wall_depth[j] / di) * w
+            else:
+                mij = 2 * mu[i] * mu[j] / (mu[i] + mu[j]) if mu[i] + mu[j] > 0 else 0.0
+                K[i] += mij * (x[i] - x[j]) * w
+                D[i] += mij * w
+        K[i] += mu[i] * bw * x[i]
+        D[i] += mu[i] * bw
+    return K[nw:], D[nw:]
+
+
+def test_the_operator_of_the_implicit_solve_is_the_harmonic_mean_laplacian_with_no_slip_walls(ti_session):
+    """Both parts of row i of K on a submerged sand slope at 1 cm (sand at up to the viscosity cap
+    beside water at 10^-3 Pa s, tank walls under both), after a few steps, for a random vector: within
+    single-precision round-off of the host's evaluation."""
     import taichi as ti
     from taichi_mps.physics.grid import Arr, VecArr, grid_info
-    from taichi_mps.physics.implicit_viscosity import cache_row, cached_row, operator_row
+    from taichi_mps.physics.implicit_viscosity import cache_row, cached_row
     from taichi_mps.physics.params import step_params
     from taichi_mps.scene.build import build_particles
     from taichi_mps.scene.load import load_scene
@@ -20,7 +57,7 @@ def test_the_cached_operator_is_the_operator_bit_for_bit(ti_session):
     @ti.kernel
     def rows(ga: Arr, pa: Arr, nw: ti.i32, n: ti.i32, nbr: Arr, first: Arr, pos: VecArr, mat: Arr,
              mu: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr, slot_w: Arr, wall_coef: Arr,
-             x: VecArr, direct: VecArr, cached: VecArr):
+             x: VecArr, kx: VecArr, dsum: Arr):
         g = grid_info(ga)
         P = step_params(pa, 0.0)
         for i in range(nw, n):
@@ -29,9 +66,7 @@ def test_the_cached_operator_is_the_operator_bit_for_bit(ti_session):
                           wall_coef)
         for i in range(nw, n):
             if mat[i] >= 0:
-                direct[i] = operator_row(g, P, i, nw, nbr, first, pos, mat, mu, wnear, wall_normal,
-                                         wall_depth, x)[0]
-                cached[i] = cached_row(i, nbr, first, mu, slot_w, wall_coef, x)
+                kx[i], dsum[i] = cached_row(i, nbr, first, mu, slot_w, wall_coef, x)
 
     scene = load_scene(SCENES / "sand_slope_underwater.toml", ["scene.spacing=0.01"])
     sim = Simulation(scene, build_particles(scene))
@@ -40,16 +75,33 @@ def test_the_cached_operator_is_the_operator_bit_for_bit(ti_session):
         sim.step()
     s, L = sim.state, sim.lists
     nw, n = s.n_wall, s.n
-    mu = s.mu.to_numpy()[nw:n]
-    assert mu.max() > 1e3 and mu.min() < 1e-2          # sand at the cap, water beside it
-    x = ti.Vector.ndarray(2, s.real, s.pos.shape[0])
-    x.from_numpy(np.random.default_rng(4).standard_normal((s.pos.shape[0], 2)).astype(s.np_real))
-    direct, cached = (ti.Vector.ndarray(2, s.real, s.pos.shape[0]) for _ in range(2))
+    mu = s.mu.to_numpy().astype(np.float64)       # whole arrays: the lists' null index too
+    assert mu[nw:n].max() > 1e3 and mu[nw:n].min() < 1e-2          # sand at the cap, water beside it
+    assert (s.mat.to_numpy()[nw:n] >= 0).all()
+    size = s.pos.shape[0]
+    xs = np.random.default_rng(4).standard_normal((size, 2)).astype(s.np_real)
+    x = ti.Vector.ndarray(2, s.real, size)
+    x.from_numpy(xs)
+    kx = ti.Vector.ndarray(2, s.real, size)
+    dsum = ti.ndarray(s.real, size)
     slot_w = ti.ndarray(s.real, L.nbr.shape[0])
-    wall_coef = ti.ndarray(s.real, s.pos.shape[0])
+    wall_coef = ti.ndarray(s.real, size)
     rows(sim.grid.info, sim.step_array, nw, n, L.nbr, L.first, s.pos, s.mat, s.mu, s.wnear,
-         s.wall_normal, s.wall_depth, slot_w, wall_coef, x, direct, cached)
-    a, b = direct.to_numpy()[nw:n], cached.to_numpy()[nw:n]
-    assert np.abs(a).max() > 0
-    assert np.array_equal(a, b)
-    assert (wall_coef.to_numpy()[nw:n] > 0).any()      # the walls' no-slip part is in it
+         s.wall_normal, s.wall_depth, slot_w, wall_coef, x, kx, dsum)
+
+    params = dict(zip(STEP_LAYOUT, sim.step_array.to_numpy()))
+    assert params["no_slip"] == 1
+    pos = s.pos.to_numpy().astype(np.float64)
+    K_ref, D_ref = _reference_rows(nw, n, L.nbr.to_numpy(), L.first.to_numpy(), pos, mu,
+                                   s.wnear.to_numpy(), s.wall_normal.to_numpy().astype(np.float64),
+                                   s.wall_depth.to_numpy().astype(np.float64), xs.astype(np.float64),
+                                   float(params["re_l"]), float(params["l0"]))
+    K, D = kx.to_numpy()[nw:n], dsum.to_numpy()[nw:n]
+    # round-off: each row sums terms of size up to D_i |x|, so compare against that scale
+    scale = D_ref * (np.abs(xs[nw:n]).max(axis=1) + np.abs(xs).max()) + 1e-30
+    assert np.abs(K_ref).max() > 0
+    assert (np.abs(K - K_ref).max(axis=1) / scale).max() < 1e-5
+    assert (np.abs(D - D_ref) / (D_ref + 1e-30)).max() < 1e-5
+    wall_rows = wall_coef.to_numpy()[nw:n] > 0
+    assert wall_rows.any()                                      # the walls' no-slip part is in it
+    assert wall_rows.sum() < n - nw                              # and not in every row

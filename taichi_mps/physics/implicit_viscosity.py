@@ -15,12 +15,13 @@ The time step is then set by the acoustic and advective limits alone.
 The dot products of CG are summed in a fixed order (per-particle terms, then sums over fixed chunks of
 particles, then a serial sum of the chunks), never by float atomics whose order follows thread timing:
 the iterates, and so every run of a scene, are reproducible bit for bit (solver.deterministic).
-The pair weights do not change during a solve: `start_cg` stores each neighbour slot's weight w_ij
-(0 out of range and for walls) and each row's wall coefficient mu_i sum beta_j w_ij, and the iterations
-apply K from them (`cached_row`) with the same operations in the same order as `operator_row`, so the
-iterates are those of the uncached operator bit for bit, without a distance, a square root or a wall
-lookup per pair and iteration: a step of the poured heap under water at 2.5 mm (17k particles), 80 %
-of it the solve, is 15-25 % shorter on two cores, for 4 bytes per list slot (about 150 per particle).
+The pair weights do not change during a solve: `start_cg` makes the solve's one neighbour pass
+(`cache_row`), storing each list slot's weight w_ij (0 out of range and for walls) and each row's wall
+coefficient mu_i sum beta_j w_ij, and the first residual, the Jacobi diagonal and every iteration apply
+K from them (`cached_row`), without a distance, a square root or a wall lookup per pair: a step of the
+poured heap under water at 2.5 mm (17k particles), 80 % of it the solve, is 15-25 % shorter on two
+cores than with K recomputed from the positions each iteration, for 4 bytes per list slot (about 150
+per particle). A unit test holds K to a host-side evaluation of the formula above.
 Storing mu_ij per slot as well (no division per pair) gained nothing measurable on the CPU.
 One kernel launch (`cg_iterations`) makes CG_BLOCK iterations: its top-level loops run one after
 another, the scalars alpha and beta pass between them through a small array, each iteration runs only
@@ -43,44 +44,12 @@ Vec64Arr = ti.types.ndarray(dtype=Vec64, ndim=1)
 
 
 @ti.func
-def operator_row(g: GridInfo, P: StepParams, i, nw, nbr: ti.template(), first: ti.template(),
-                 pos: ti.template(), mat: ti.template(), mu: ti.template(), wnear: ti.template(),
-                 wall_normal: ti.template(), wall_depth: ti.template(), x: ti.template()):
-    """(sum_j mu_ij (x_i - x_j) w_ij + walls, and the coefficient of x_i in it) for row i of K."""
-    re2 = P.re_l * P.re_l
-    xi = pos[i]
-    mui = mu[i]
-    di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
-    acc = ti.math.vec2(0.0, 0.0)
-    dsum = 0.0
-    xv = x[i]
-    inv_di = 1.0 / di
-    bw = 0.0
-    for m in range(first[i], first[i + 1]):
-        j = nbr[m]
-        d = min_image(g, pos[j] - xi)
-        r2 = d.dot(d)
-        if r2 < re2:
-            w = weight(ti.sqrt(r2), P.re_l)
-            if j < nw:
-                bw += (1.0 + wall_depth[j] * inv_di) * w      # beta_j w_j
-            else:
-                mij = harmonic_mean(mui, mu[j])
-                acc += mij * (xv - x[j]) * w
-                dsum += mij * w
-    if P.no_slip:
-        acc += mui * bw * xv
-        dsum += mui * bw
-    return acc, dsum
-
-
-@ti.func
 def cache_row(g: GridInfo, P: StepParams, i, nw, nbr: ti.template(), first: ti.template(),
               pos: ti.template(), mu: ti.template(), wnear: ti.template(), wall_normal: ti.template(),
               wall_depth: ti.template(), slot_w: ti.template(), wall_coef: ti.template()):
-    """Row i's constants of K for one solve: slot_w[m] = w_ij of each moving neighbour in range (0 for
-    the others), wall_coef[i] = mu_i sum_walls beta_j w_ij (0 without no-slip), as operator_row forms
-    them."""
+    """Row i's constants of K for one solve (a neighbour pass): slot_w[m] = w_ij of each moving
+    neighbour in range (0 for the others and for walls), wall_coef[i] = mu_i sum_walls beta_j w_ij
+    (0 without no-slip; beta_j = 1 + s_j/d_i)."""
     re2 = P.re_l * P.re_l
     xi = pos[i]
     di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
@@ -105,17 +74,20 @@ def cache_row(g: GridInfo, P: StepParams, i, nw, nbr: ti.template(), first: ti.t
 @ti.func
 def cached_row(i, nbr: ti.template(), first: ti.template(), mu: ti.template(), slot_w: ti.template(),
                wall_coef: ti.template(), x: ti.template()):
-    """sum_j mu_ij (x_i - x_j) w_ij + walls for row i of K, from cache_row's constants: the sum of
-    operator_row, formed by the same operations in the same order."""
+    """(sum_j mu_ij (x_i - x_j) w_ij + walls, and the coefficient of x_i in it) for row i of K, from
+    cache_row's constants. The iterations use only the first (the compiler drops the second)."""
     mui = mu[i]
     xv = x[i]
     acc = ti.math.vec2(0.0, 0.0)
+    dsum = 0.0
     for m in range(first[i], first[i + 1]):
         w = slot_w[m]
         if w != 0.0:
             j = nbr[m]
-            acc += harmonic_mean(mui, mu[j]) * (xv - x[j]) * w
-    return acc + wall_coef[i] * xv
+            mij = harmonic_mean(mui, mu[j])
+            acc += mij * (xv - x[j]) * w
+            dsum += mij * w
+    return acc + wall_coef[i] * xv, dsum + wall_coef[i]
 
 
 @ti.kernel
@@ -137,8 +109,7 @@ def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first
     for i in range(nw, n):
         t = Vec64(0.0, 0.0)
         if mat[i] >= 0:
-            kx, dsum = operator_row(g, P, i, nw, nbr, first, pos, mat, mu, wnear, wall_normal,
-                                    wall_depth, x)
+            kx, dsum = cached_row(i, nbr, first, mu, slot_w, wall_coef, x)
             diag[i] = mat_rho[mat[i]] + coef * dsum
             b = mat_rho[mat[i]] * (vel[i] + P.dt * acc[i])
             ri = b - (mat_rho[mat[i]] * x[i] + coef * kx)
@@ -181,7 +152,7 @@ def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, 
         for i in range(nw, n):
             t = Vec64(0.0, 0.0)
             if sums[2] > 0.0 and mat[i] >= 0:
-                kp = cached_row(i, nbr, first, mu, slot_w, wall_coef, p)
+                kp = cached_row(i, nbr, first, mu, slot_w, wall_coef, p)[0]
                 api = mat_rho[mat[i]] * p[i] + coef * kp
                 ap[i] = api
                 t[0] = p[i].dot(api)
