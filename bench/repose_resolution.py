@@ -117,9 +117,10 @@ def pour(root, scene, phi, l0, shift, end, arch, extra):
     return out
 
 
-def figure(dirs, path, phi=None):
+def figure(dirs, path, phi=None, labels=None):
     """Each run's last snapshot, one panel a run: the heap's contiguous body, the grains apart from it
-    (red), the water (pale), and lines at phi from the body's toes (``phi``, or each run's own)."""
+    (red), the water (pale), and lines at phi from the body's toes (``phi``, or each run's own); each
+    panel titled by its label (default: the run folder's name)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -127,7 +128,8 @@ def figure(dirs, path, phi=None):
     fig, axes = plt.subplots(len(dirs), 1, figsize=(8.0, 2.3 * len(dirs)), squeeze=False)
     spans = []
     phi_given = phi
-    for ax, d in zip(axes[:, 0], dirs):
+    labels = list(labels or []) + [Path(d).name for d in dirs[len(labels or []):]]
+    for ax, d, label in zip(axes[:, 0], dirs, labels):
         meta = V.json_load(Path(d) / "run.json")
         l0 = meta["spacing"]
         z = list(V.snapshots(d))[-1]
@@ -148,7 +150,7 @@ def figure(dirs, path, phi=None):
         for toe, sign in ((100 * (xc[0] - 0.5 * l0), 1.0), (100 * (xc[-1] + 0.5 * l0), -1.0)):
             ax.plot([toe, toe + sign * run], [0.0, top], "k--", lw=0.8)
         flanks = " / ".join(f"{a:.1f}" for a in r["flanks"])
-        ax.set_title(f"{Path(d).name}: l0 = {l0 * 1000:g} mm, t = {r['t']:.2f} s, flanks {flanks} deg "
+        ax.set_title(f"{label}: l0 = {l0 * 1000:g} mm, t = {r['t']:.2f} s, flanks {flanks} deg "
                      f"(phi = {phi:g}, dashed)", fontsize=9)
         ax.set_aspect("equal")
         spans.append((100 * sand[body, 0].min() - 3, 100 * sand[body, 0].max() + 3, 1.6 * top))
@@ -158,7 +160,7 @@ def figure(dirs, path, phi=None):
         ax.set_xlim(min(a for a, _, _ in spans), max(b for _, b, _ in spans))
         ax.set_ylim(0.0, max(c for _, _, c in spans))
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=90)
     print(f"figure: {path}")
 
 
@@ -190,13 +192,14 @@ def main():
     ap.add_argument("--set", action="append", default=[], dest="extra", metavar="KEY=VALUE")
     ap.add_argument("--measure", nargs="+", metavar="RUN_DIR", help="only measure these runs")
     ap.add_argument("--figure", metavar="PATH", help="draw each run's last snapshot into PATH (a .png)")
+    ap.add_argument("--label", nargs="+", help="the figure's panel titles, one a run, in order")
     args = ap.parse_args()
     dirs = args.measure or [pour(args.root, args.scene, phi, l0, dx, args.end, args.arch, args.extra)
                             for phi in args.phi or [25.0] for l0 in args.spacing for dx in args.shift]
     for d in dirs:
         print(table(d, *measure_run(d, args.after)), "\n", flush=True)
     if args.figure:
-        figure(dirs, args.figure, args.phi[0] if args.measure and args.phi else None)
+        figure(dirs, args.figure, args.phi[0] if args.measure and args.phi else None, args.label)
 
 
 if __name__ == "__main__":
