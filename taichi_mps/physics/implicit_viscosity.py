@@ -75,7 +75,7 @@ def cache_row(g: GridInfo, P: StepParams, i, nw, nbr: ti.template(), first: ti.t
 def cached_row(i, nbr: ti.template(), first: ti.template(), mu: ti.template(), slot_w: ti.template(),
                wall_coef: ti.template(), x: ti.template()):
     """(sum_j mu_ij (x_i - x_j) w_ij + walls, and the coefficient of x_i in it) for row i of K, from
-    cache_row's constants. The iterations use only the first (the compiler drops the second)."""
+    cache_row's constants (the iterations use only the first)."""
     mui = mu[i]
     xv = x[i]
     acc = ti.math.vec2(0.0, 0.0)
