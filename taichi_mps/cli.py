@@ -135,28 +135,26 @@ def build_parser():
     return p
 
 
-def _int_in(lo, hi):
+def _in_range(convert, noun, lo, hi):
+    """An argparse type: ``convert`` of the text, refused unless it is one and lies in lo..hi."""
     def parse(text):
         try:
-            v = int(text)
+            v = convert(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+            raise argparse.ArgumentTypeError(f"{text!r} is not {noun}") from None
         if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"{v} is outside {lo}..{hi}")
+            f = "d" if convert is int else "g"
+            raise argparse.ArgumentTypeError(f"{v:{f}} is outside {lo:{f}}..{hi:{f}}")
         return v
     return parse
+
+
+def _int_in(lo, hi):
+    return _in_range(int, "an integer", lo, hi)
 
 
 def _float_in(lo, hi):
-    def parse(text):
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"{v:g} is outside {lo:g}..{hi:g}")
-        return v
-    return parse
+    return _in_range(float, "a number", lo, hi)
 
 
 def main(argv=None):
