@@ -68,7 +68,8 @@ def measure_snapshot(z, l0, after):
     return {"t": t, "flanks": (left, right), "chord": chord, "summit": float(h.max()),
             "base": float(toe_r - toe_l), "n": V.profile_shape_exponents(xc, h, l0),
             "vmax": float(speed.max()), "v90": float(np.percentile(speed, 90)),
-            "apart": int((~body).sum()), "pockets": pockets}
+            "apart": int((~body).sum()), "pockets": pockets,
+            "sand": pos, "body": body, "profile": (xc, h)}
 
 
 def measure_run(run_dir, after=2.5):
@@ -127,31 +128,27 @@ def figure(dirs, path, phi=None, labels=None):
     from taichi_mps import validation as V
     fig, axes = plt.subplots(len(dirs), 1, figsize=(8.0, 2.3 * len(dirs)), squeeze=False)
     spans = []
-    phi_given = phi
     labels = list(labels or []) + [Path(d).name for d in dirs[len(labels or []):]]
     for ax, d, label in zip(axes[:, 0], dirs, labels):
-        meta = V.json_load(Path(d) / "run.json")
-        l0 = meta["spacing"]
+        l0 = V.json_load(Path(d) / "run.json")["spacing"]
         z = list(V.snapshots(d))[-1]
-        names, mat, pos = list(z["material_names"]), z["material"], z["position"]
-        sand = pos[mat == names.index("sand")]
-        body = V.contiguous_body(sand, l0)
+        r = measure_snapshot(z, l0, 0.0)
+        sand, body, (xc, h) = r["sand"], r["body"], r["profile"]
+        names = list(z["material_names"])
         dot = 8.0 * (l0 / 0.005) ** 2
         if "water" in names:
-            w = pos[mat == names.index("water")]
+            w = z["position"][z["material"] == names.index("water")]
             ax.scatter(w[:, 0] * 100, w[:, 1] * 100, s=dot, c="#cde7f7", lw=0)
         ax.scatter(sand[body, 0] * 100, sand[body, 1] * 100, s=dot, c="#a0652a", lw=0)
         ax.scatter(sand[~body, 0] * 100, sand[~body, 1] * 100, s=dot, c="r", lw=0)
-        r = measure_snapshot(z, l0, 0.0)
-        xc, h = V.column_profile(sand[body], l0)
-        phi = phi_given or _phi_of(d)
+        angle = phi or _phi_of(d)
         top = 100 * h.max()
-        run = top / math.tan(math.radians(phi))
+        run = top / math.tan(math.radians(angle))
         for toe, sign in ((100 * (xc[0] - 0.5 * l0), 1.0), (100 * (xc[-1] + 0.5 * l0), -1.0)):
             ax.plot([toe, toe + sign * run], [0.0, top], "k--", lw=0.8)
         flanks = " / ".join(f"{a:.1f}" for a in r["flanks"])
         ax.set_title(f"{label}: l0 = {l0 * 1000:g} mm, t = {r['t']:.2f} s, flanks {flanks} deg "
-                     f"(phi = {phi:g}, dashed)", fontsize=9)
+                     f"(phi = {angle:g}, dashed)", fontsize=9)
         ax.set_aspect("equal")
         spans.append((100 * sand[body, 0].min() - 3, 100 * sand[body, 0].max() + 3, 1.6 * top))
         ax.set_xlabel("x [cm]")
