@@ -57,7 +57,8 @@ def capture(sim):
             "settling": None if sim.settling is None else
             {"clock": {str(k): v for k, v in sim.settling.clock.items()}, "exchanges": sim.settling.exchanges},
             "implicit": None if sim.implicit is None else
-            {"iterations": sim.implicit.iterations, "solves": sim.implicit.solves}}
+            {"iterations": sim.implicit.iterations, "solves": sim.implicit.solves,
+             "guessed": sim.implicit.guessed}}
     return arrays, meta
 
 
@@ -70,7 +71,8 @@ def restore(sim, arrays, meta):
                          f"particles, which do not fit this scene's {s.capacity - s.n_wall} and {s.n_wall}")
     for name in s.per_particle():
         if f"state_{name}" not in arrays:
-            continue    # an earlier version's checkpoint: the slip response comes from the next density pass
+            continue    # an earlier version's checkpoint: the slip response comes from the next density
+            # pass, and the implicit solve's first guess is u^n (pred_acc zero)
         field = getattr(s, name)
         full = field.to_numpy()
         full[:n] = arrays[f"state_{name}"]
@@ -91,6 +93,7 @@ def restore(sim, arrays, meta):
     if sim.implicit is not None and meta["implicit"]:
         sim.implicit.iterations = meta["implicit"]["iterations"]
         sim.implicit.solves = meta["implicit"]["solves"]
+        sim.implicit.guessed = meta["implicit"].get("guessed", 0)
     if sim.settling is not None and meta.get("settling"):
         sim.settling.clock = {int(k): float(v) for k, v in meta["settling"]["clock"].items()}
         sim.settling.exchanges = int(meta["settling"]["exchanges"])

@@ -220,7 +220,8 @@ def _viscous_solver(sim):
     if imp is None:
         return {"kind": "explicit"}
     return {"kind": "implicit", "solves": imp.solves, "cg_iterations": imp.iterations,
-            "cg_iterations_per_step": imp.iterations / imp.solves if imp.solves else 0.0}
+            "cg_iterations_per_step": imp.iterations / imp.solves if imp.solves else 0.0,
+            "started_from_last_acceleration": imp.guessed}
 
 
 def _progress(end, quiet):

@@ -69,7 +69,7 @@ class Simulation:
         # one viscosity for every material: the fused pass takes mu lap(u) from the plain sum, without
         # the harmonic mean of eq 8 per pair (which is then mu itself)
         self.uniform_viscosity = self.fused and len(set(self.rheology[1].tolist())) == 1
-        self.state = ParticleState(self.capacity, nw, len(names), fused=self.fused)
+        self.state = ParticleState(self.capacity, nw, len(names), fused=self.fused, implicit=implicit)
         self.state.upload(wall_pos, particles.wall_normal, wall_depth,
                           particles.wall_layer, pos, particles.velocity, particles.material,
                           self.mat_rho, self.rheology)

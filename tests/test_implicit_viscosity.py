@@ -105,3 +105,63 @@ def test_the_operator_of_the_implicit_solve_is_the_harmonic_mean_laplacian_with_
     wall_rows = wall_coef.to_numpy()[nw:n] > 0
     assert wall_rows.any()                                      # the walls' no-slip part is in it
     assert wall_rows.sum() < n - nw                              # and not in every row
+
+
+def test_a_solve_started_from_the_last_acceleration_meets_the_goal_of_a_start_from_u_n(ti_session):
+    """The solve's start (start_cg): x0 = u^n + dt pred_acc, the last step's predictor acceleration.
+    On a submerged sand slope at 1 cm, resting, one step's solve is made twice from the same state,
+    from that guess (the step's own) and from u^n (pred_acc zeroed). Both leave a residual, evaluated
+    on the host with the reference K above, below twice the tolerance times that of u^n (dt times the
+    forces): the guess changes where CG starts, not where it stops. The guess is taken, and needs at
+    most 0.6 times the iterations (6 against 13 today)."""
+    from taichi_mps.scene.build import build_particles
+    from taichi_mps.scene.load import load_scene
+    from taichi_mps.simulation import Simulation
+    from taichi_mps.validation import SCENES
+
+    scene = load_scene(SCENES / "sand_slope_underwater.toml", ["scene.spacing=0.01"])
+    sim = Simulation(scene, build_particles(scene))
+    for _ in range(30):
+        sim.step()
+    imp, s = sim.implicit, sim.state
+    solve = imp.solve
+    seen = {}
+
+    def both(g, nl, P, st, dt):
+        keep = {k: getattr(st, k).to_numpy() for k in ("pos", "vel", "acc", "pred_acc", "mu", "wnear")}
+        st.pred_acc.fill(0.0)
+        seen["cold"] = (solve(g, nl, P, st, dt), imp.x.to_numpy(), int(imp.sums[7]))
+        for k, v in keep.items():
+            getattr(st, k).from_numpy(v)
+        seen["warm"] = (solve(g, nl, P, st, dt), imp.x.to_numpy(), int(imp.sums[7]))
+        seen["state"], seen["dt"], seen["lists"] = keep, dt, (nl.nbr.to_numpy(), nl.first.to_numpy())
+
+    imp.solve = both
+    sim.step()
+    imp.solve = solve
+
+    nw, n = s.n_wall, s.n
+    keep, dt = seen["state"], seen["dt"]
+    params = dict(zip(STEP_LAYOUT, sim.step_array.to_numpy()))
+    rho = sim.mat_rho[s.mat.to_numpy()[nw:n]][:, None]
+    coef = 4.0 / (params["lam"] * params["n0_lap"]) * dt
+    pos = keep["pos"].astype(np.float64)
+    vel = keep["vel"].astype(np.float64)
+    args = (nw, n, *seen["lists"], pos, keep["mu"].astype(np.float64), keep["wnear"],
+            s.wall_normal.to_numpy().astype(np.float64), s.wall_depth.to_numpy().astype(np.float64))
+    re, l0 = float(params["re_l"]), float(params["l0"])
+    b = rho * (vel[nw:n] + dt * keep["acc"][nw:n])
+
+    def residual(x):
+        K, D = _reference_rows(*args, x, re, l0)
+        r = b - (rho * x[nw:n] + coef * K)
+        return np.sqrt(((r * r).sum(axis=1) / (rho[:, 0] + coef * D)).sum())
+
+    ref = residual(vel)
+    assert ref > 0
+    for name in ("cold", "warm"):
+        x = seen[name][1].astype(np.float64)
+        assert residual(x) < 2.0 * imp.tolerance * ref, name
+    (k_cold, _, took_cold), (k_warm, _, took_warm) = seen["cold"], seen["warm"]
+    assert took_cold == 0 and took_warm == 1
+    assert k_warm <= 0.6 * k_cold, (k_warm, k_cold)

@@ -64,8 +64,8 @@ def _drive(pos: VecArr, vel: VecArr, mat: Arr, nw: ti.i32, n: ti.i32, strip: Arr
 
 
 @ti.kernel
-def _emit(pos: VecArr, vel: VecArr, mat: Arr, mu: Arr, acc: VecArr, dvel: VecArr, lap: VecArr,
-          lap_next: VecArr, p: Arr, wnear: Arr, first: ti.i32, m: ti.i32, origin: ti.math.vec2,
+def _emit(pos: VecArr, vel: VecArr, mat: Arr, mu: Arr, acc: VecArr, pred_acc: VecArr, dvel: VecArr,
+          lap: VecArr, lap_next: VecArr, p: Arr, wnear: Arr, first: ti.i32, m: ti.i32, origin: ti.math.vec2,
           step: ti.math.vec2, velocity: ti.math.vec2, material: ti.i32, viscosity: float):
     ti.loop_config(serialize=ti.static(serial_light()))
     for k in range(m):
@@ -75,6 +75,7 @@ def _emit(pos: VecArr, vel: VecArr, mat: Arr, mu: Arr, acc: VecArr, dvel: VecArr
         mat[i] = material
         mu[i] = viscosity
         acc[i] = ti.math.vec2(0.0, 0.0)
+        pred_acc[i] = ti.math.vec2(0.0, 0.0)
         dvel[i] = ti.math.vec2(0.0, 0.0)
         lap[i] = ti.math.vec2(0.0, 0.0)
         lap_next[i] = ti.math.vec2(0.0, 0.0)
@@ -136,7 +137,7 @@ class Emitters:
                     self.refused += e["count"]
                     e["advance"] -= self.l0
                     continue
-                _emit(state.pos, state.vel, state.mat, state.mu, state.acc, state.dvel,
+                _emit(state.pos, state.vel, state.mat, state.mu, state.acc, state.pred_acc, state.dvel,
                       state.lap, state.lap_next, state.p, state.wnear, state.n, e["count"],
                       ti.math.vec2(*corner), ti.math.vec2(*(e["tangent"] * e["width"] / e["count"])),
                       ti.math.vec2(*u), e["material"], e["viscosity"])

@@ -12,7 +12,8 @@ from .params import real_type, serial_light
 
 STATS = 8           # per-step reductions read back by the host: see integrate.STAT_*
 FAR = 1e30          # [m] the height a removed particle (and the free slot) is parked at
-PER_PARTICLE = ("pos", "vel", "acc", "dvel", "lap", "lap_next", "mu", "p", "q", "mat", "wnear", "slip")
+PER_PARTICLE = ("pos", "vel", "acc", "dvel", "lap", "lap_next", "mu", "p", "q", "mat", "wnear", "slip",
+                "pred_acc")
 
 
 @ti.kernel
@@ -76,7 +77,7 @@ def gather_moving(array, order, nw, m, scratch):
 
 
 class ParticleState:
-    def __init__(self, capacity, n_wall, n_materials, fused=False):
+    def __init__(self, capacity, n_wall, n_materials, fused=False, implicit=False):
         real = real_type()
         self.real = real
         self.np_real = np.float64 if real == ti.f64 else np.float32
@@ -102,6 +103,11 @@ class ParticleState:
         # no per-particle acc: that array then holds the slip response instead of a ninth 2-vector
         self.fused = bool(fused)
         self.slip = self.acc if self.fused else vec()   # the no-slip mirror's slip response (pressure.py)
+        # the implicit viscous solve's last predictor acceleration (u* - u^n) / dt, the next solve's
+        # starting guess (implicit_viscosity.py); kept with the particle through sorts and checkpoints.
+        # Without the implicit solve nothing reads it, and it shares acc's storage
+        self.implicit = bool(implicit)
+        self.pred_acc = vec() if self.implicit else self.acc
         k = max(1, n_materials)
         self.mat_rho, self.mat_mu = ti.ndarray(real, k), ti.ndarray(real, k)
         self.mat_coh, self.mat_tan, self.mat_cap = ti.ndarray(real, k), ti.ndarray(real, k), ti.ndarray(real, k)
@@ -118,7 +124,8 @@ class ParticleState:
     def bytes_per_particle(self):
         b = 8 if self.real == ti.f64 else 4
         walls = (2 * b + b + 4) * self.n_wall / max(1, self.capacity)   # normal, depth, layer
-        vectors = 6 if self.fused else 7             # slip shares acc's storage in the fused step
+        vectors = (6 if self.fused else 7) + self.implicit   # slip shares acc's storage in the fused
+        # step, and pred_acc without the implicit solve
         return vectors * 2 * b + 3 * b + 2 * 4 + walls   # the per-particle arrays above (reorder: no scratch)
 
     def upload(self, wall_pos, wall_normal, wall_depth, wall_layer, pos, vel, mat, mat_rho, rheology):
@@ -168,8 +175,10 @@ class ParticleState:
         self.n = self.n_wall + live
 
     def per_particle(self):
-        """The names of PER_PARTICLE that hold arrays of their own (slip shares acc's when fused)."""
-        return [name for name in PER_PARTICLE if not (self.fused and name == "slip")]
+        """The names of PER_PARTICLE that hold arrays of their own (slip shares acc's when fused,
+        pred_acc without the implicit solve)."""
+        return [name for name in PER_PARTICLE if not ((self.fused and name == "slip")
+                                                       or (not self.implicit and name == "pred_acc"))]
 
     def moving_arrays(self):
         """Host copies of the moving particles (for output; never called inside the step loop)."""

@@ -23,6 +23,14 @@ poured heap under water at 2.5 mm (17k particles), 80 % of it the solve, is 15-2
 cores than with K recomputed from the positions each iteration, for 4 bytes per list slot (about 150
 per particle). A unit test holds K to a host-side evaluation of the formula above.
 Storing mu_ij per slot as well (no division per pair) gained nothing measurable on the CPU.
+The solve starts from the last step's predictor acceleration, x0 = u^n + dt (u*_prev - u^n_prev) /
+dt_prev (the state's pred_acc), where that guess leaves a smaller residual than u^n, and stops when
+the residual is `tolerance` times that of u^n (dt times the forces) whichever start it took: the
+same accuracy as a start from u^n. Sand that rests or creeps takes about the same predictor step
+every step (gravity taken up by the viscous stresses, removed again by the pressure), so the guess
+is close: the poured heap under water at 2.5 mm takes 4.7 iterations a step instead of 25 at rest
+(6 s) and 13 while it is poured (0.75 s). pred_acc moves with its particle through the sort by cell
+and the checkpoint, and is zero for an emitted particle.
 One kernel launch (`cg_iterations`) makes CG_BLOCK iterations: its top-level loops run one after
 another, the scalars alpha and beta pass between them through a small array, each iteration runs only
 while the solve is still active (the stopping test is made on the device), and the host reads back the
@@ -39,7 +47,7 @@ from .viscosity import face_distance, harmonic_mean
 
 SUM_CHUNK = 256       # particles per partial sum of the fixed-order reductions
 CG_BLOCK = 3          # CG iterations per launch (the host reads the residual between launches)
-Vec64 = ti.types.vector(2, ti.f64)
+Vec64 = ti.types.vector(3, ti.f64)   # the per-particle terms of up to three fixed-order sums
 Vec64Arr = ti.types.ndarray(dtype=Vec64, ndim=1)
 
 
@@ -93,10 +101,14 @@ def cached_row(i, nbr: ti.template(), first: ti.template(), mu: ti.template(), s
 @ti.kernel
 def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first: Arr, pos: VecArr,
              mat: Arr, mat_rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr,
-             vel: VecArr, acc: VecArr, x: VecArr, diag: Arr, r: VecArr, z: VecArr, p: VecArr,
-             terms: Vec64Arr, partial: Vec64Arr, sums: Arr, slot_w: Arr, wall_coef: Arr):
-    """x0 = u^n; r = b - A x0 with b = rho (u + dt acc_explicit); z = r / diag; p = z;
-    sums[0] = r.z and sums[1] = b.b / diag, in fixed order; the rows' constants (cache_row)."""
+             vel: VecArr, acc: VecArr, pred_acc: VecArr, x: VecArr, diag: Arr, r: VecArr, z: VecArr,
+             p: VecArr, ap: VecArr, terms: Vec64Arr, partial: Vec64Arr, sums: Arr, slot_w: Arr,
+             wall_coef: Arr):
+    """The solve's start, b = rho (u^n + dt acc_explicit): the rows' constants (cache_row); the
+    reference residual b - A u^n, whose r.z sets the stopping goal (sums[6]), and the residual of the
+    guess x0 = u^n + dt pred_acc (the last step's predictor acceleration); x0 is the guess if its r.z
+    is the smaller, else u^n (sums[7] = 1 or 0); then r, z = r / diag, p = z and sums[0] = r.z, and
+    sums[1] = b.b / diag (the round-off floor), all summed in fixed order."""
     g = grid_info(ga)
     P = step_params(pa, dt)
     coef = 2.0 * DIM / (P.lam * P.n0_lap) * P.dt
@@ -105,29 +117,41 @@ def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first
             cache_row(g, P, i, nw, nbr, first, pos, mu, wnear, wall_normal, wall_depth, slot_w, wall_coef)
     ti.loop_config(serialize=ti.static(serial_light()))
     for i in range(nw, n):
-        x[i] = vel[i]
+        x[i] = vel[i] + P.dt * pred_acc[i]
     for i in range(nw, n):
-        t = Vec64(0.0, 0.0)
+        t = Vec64(0.0, 0.0, 0.0)
         if mat[i] >= 0:
-            kx, dsum = cached_row(i, nbr, first, mu, slot_w, wall_coef, x)
-            diag[i] = mat_rho[mat[i]] + coef * dsum
-            b = mat_rho[mat[i]] * (vel[i] + P.dt * acc[i])
-            ri = b - (mat_rho[mat[i]] * x[i] + coef * kx)
-            zi = ri / diag[i]
+            kv, dsum = cached_row(i, nbr, first, mu, slot_w, wall_coef, vel)
+            kx = cached_row(i, nbr, first, mu, slot_w, wall_coef, x)[0]
+            rho = mat_rho[mat[i]]
+            diag[i] = rho + coef * dsum
+            b = rho * (vel[i] + P.dt * acc[i])
+            r_ref = b - (rho * vel[i] + coef * kv)
+            ri = b - (rho * x[i] + coef * kx)
+            ap[i] = r_ref           # ap is free until the iterations
             r[i] = ri
-            z[i] = zi
-            p[i] = zi
-            t = Vec64(ri.dot(zi), b.dot(b) / diag[i])
+            t = Vec64(r_ref.dot(r_ref), ri.dot(ri), b.dot(b)) / diag[i]
         terms[i] = t
     chunks = (n - nw + SUM_CHUNK - 1) // SUM_CHUNK
     _chunk_sums(terms, partial, nw, n, chunks)
     ti.loop_config(serialize=ti.static(serial_light()))
     for _ in range(1):
         tot = _serial_sum(partial, chunks)
-        sums[0] = tot[0]
-        sums[1] = tot[1]
+        sums[6] = tot[0]
+        sums[7] = ti.select(tot[1] < tot[0], 1.0, 0.0)
+        sums[0] = ti.min(tot[0], tot[1])
+        sums[1] = tot[2]
         sums[2] = 1.0       # active
         sums[3] = 0.0       # iterations done
+    ti.loop_config(serialize=ti.static(serial_light()))
+    for i in range(nw, n):
+        if mat[i] >= 0:
+            if sums[7] == 0.0:
+                x[i] = vel[i]
+                r[i] = ap[i]
+            zi = r[i] / diag[i]
+            z[i] = zi
+            p[i] = zi
 
 
 @ti.kernel
@@ -150,7 +174,7 @@ def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, 
             go = sums[2] > 0.0 and sums[0] > goal and sums[3] < max_iterations
             sums[2] = ti.select(go, 1.0, 0.0)
         for i in range(nw, n):
-            t = Vec64(0.0, 0.0)
+            t = Vec64(0.0, 0.0, 0.0)
             if sums[2] > 0.0 and mat[i] >= 0:
                 kp = cached_row(i, nbr, first, mu, slot_w, wall_coef, p)[0]
                 api = mat_rho[mat[i]] * p[i] + coef * kp
@@ -167,7 +191,7 @@ def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, 
                     sums[4] = sums[0] / pap
         ti.loop_config(serialize=ti.static(serial_light()))
         for i in range(nw, n):
-            t = Vec64(0.0, 0.0)
+            t = Vec64(0.0, 0.0, 0.0)
             if sums[2] > 0.0 and mat[i] >= 0:
                 alpha = sums[4]
                 x[i] += alpha * p[i]
@@ -199,7 +223,7 @@ def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, 
 def _chunk_sum(terms: ti.template(), nw, n, ch):
     """Sum of terms over chunk ch of SUM_CHUNK particles (fixed order: the reductions do not depend
     on thread timing)."""
-    s = Vec64(0.0, 0.0)
+    s = Vec64(0.0, 0.0, 0.0)
     for i in range(nw + ch * SUM_CHUNK, ti.min(nw + (ch + 1) * SUM_CHUNK, n)):
         s += terms[i]
     return s
@@ -215,7 +239,7 @@ def _chunk_sums(terms: ti.template(), partial: ti.template(), nw, n, chunks):
 
 @ti.func
 def _serial_sum(partial: ti.template(), chunks):
-    s = Vec64(0.0, 0.0)
+    s = Vec64(0.0, 0.0, 0.0)
     for ch in range(chunks):
         s += partial[ch]
     return s
@@ -223,9 +247,13 @@ def _serial_sum(partial: ti.template(), chunks):
 
 @ti.kernel
 def finish_predictor(nw: ti.i32, n: ti.i32, dt: float, mat: Arr, pos: VecArr, vel: VecArr, x: VecArr,
-                     acc: VecArr, stats: Arr):
-    """u* = x, r* = r + dt u* (integrate.predict with the solved velocities)."""
+                     acc: VecArr, pred_acc: VecArr, stats: Arr):
+    """u* = x, r* = r + dt u* (integrate.predict with the solved velocities, which sets acc = (u* -
+    u^n) / dt); pred_acc = acc, the next solve's guess."""
     integrate.predict(nw, n, dt, pos, vel, acc, mat, stats, x, True, ti.math.vec2(0.0, 0.0), False)
+    ti.loop_config(serialize=ti.static(serial_light()))
+    for i in range(nw, n):
+        pred_acc[i] = acc[i]
 
 
 class ImplicitViscosity:
@@ -235,11 +263,12 @@ class ImplicitViscosity:
         vec = lambda: ti.Vector.ndarray(2, real, capacity)
         self.x, self.r, self.z, self.p, self.ap = vec(), vec(), vec(), vec(), vec()
         self.diag = ti.ndarray(real, capacity)
-        # r.z, b.b/diag, active, iterations done, alpha, beta: a host array the kernels write into
-        # directly (as the step's stats), so reading the residual between launches costs no launch
-        self.sums = np.zeros(6, np.float64)
-        self.terms = ti.Vector.ndarray(2, ti.f64, capacity)
-        self.partial = ti.Vector.ndarray(2, ti.f64, capacity // SUM_CHUNK + 1)
+        # r.z, b.b/diag, active, iterations done, alpha, beta, r.z of u^n, guess taken: a host array
+        # the kernels write into directly (as the step's stats), so reading the residual between
+        # launches costs no launch
+        self.sums = np.zeros(8, np.float64)
+        self.terms = ti.Vector.ndarray(3, ti.f64, capacity)
+        self.partial = ti.Vector.ndarray(3, ti.f64, capacity // SUM_CHUNK + 1)
         self.wall_coef = ti.ndarray(real, capacity)
         self.real = real
         self.slot_w = None        # w_ij per neighbour-list slot, sized to the lists (_slots)
@@ -247,12 +276,13 @@ class ImplicitViscosity:
         self.max_iterations = max_iterations
         self.iterations = 0       # total over the run
         self.solves = 0
+        self.guessed = 0          # solves started from the last step's acceleration (start_cg)
 
     def bytes_per_particle(self, slots_per_particle=0.0):
         """Scratch bytes per particle slot: x, r, z, p, ap; diag and the wall coefficients; the f64
-        terms; and w_ij per neighbour slot (``slots_per_particle`` of them)."""
+        terms (three); and w_ij per neighbour slot (``slots_per_particle`` of them)."""
         real = 8 if self.x.dtype == ti.f64 else 4
-        return 5 * 2 * real + 2 * real + 2 * 8 + slots_per_particle * real
+        return 5 * 2 * real + 2 * real + 3 * 8 + slots_per_particle * real
 
     def _slots(self, nl):
         """The per-slot weights, as large as the neighbour lists' storage (grown with it)."""
@@ -267,13 +297,15 @@ class ImplicitViscosity:
         args = (g.info, P, dt, nw, n, nl.nbr, nl.first, s.pos, s.mat, s.mat_rho, s.mu, s.wnear, s.wall_normal,
                 s.wall_depth)
         scratch = (self.terms, self.partial, self.sums, self._slots(nl), self.wall_coef)
-        start_cg(*args, s.vel, s.acc, self.x, self.diag, self.r, self.z, self.p, *scratch)
+        start_cg(*args, s.vel, s.acc, s.pred_acc, self.x, self.diag, self.r, self.z, self.p, self.ap,
+                 *scratch)
         sums = self.sums
-        rz, bb = float(sums[0]), float(sums[1])
-        # converged when the residual has fallen by `tolerance` from its start (r0 = dt times the
-        # forces), or to the round-off floor of the right-hand side
+        rz, bb, rz_ref = float(sums[0]), float(sums[1]), float(sums[6])
+        self.guessed += int(sums[7])
+        # converged when the residual has fallen by `tolerance` from that of u^n (dt times the
+        # forces), whatever the guess, or to the round-off floor of the right-hand side
         eps = 1e-7 if self.x.dtype == ti.f32 else 1e-15
-        goal = max((self.tolerance ** 2) * rz, (eps ** 2) * bb)
+        goal = max((self.tolerance ** 2) * rz_ref, (eps ** 2) * bb)
         k = 0
         while rz > goal and k < self.max_iterations:
             cg_iterations(*args, self.diag, self.x, self.r, self.z, self.p, self.ap, *scratch, goal,
@@ -284,5 +316,5 @@ class ImplicitViscosity:
             rz = float(sums[0])
         self.iterations += k
         self.solves += 1
-        finish_predictor(nw, n, dt, s.mat, s.pos, s.vel, self.x, s.acc, s.stats)
+        finish_predictor(nw, n, dt, s.mat, s.pos, s.vel, self.x, s.acc, s.pred_acc, s.stats)
         return k
