@@ -92,7 +92,7 @@ def section(results):
             "summit's height) up to the first column that reaches 70 % of it, and the mean of the "
             "four flanks against phi. Target (issue 4): within 3 degrees. A single flank scatters by 2-3 deg "
             "from pour to pour; docs/rheology-investigations.md has more pours and the heap under water "
-            "(at 5 mm not yet at its angle; one pour at 2.5 mm within 3 degrees, figures/"
+            "(at 5 mm not yet at its angle; at 2.5 mm one pour at phi = 25 within 3 degrees and one at 35 not, figures/"
             f"repose_underwater_resolution.png). Generated {datetime.date.today()}.\n\n![Angle of repose](figures/repose.png)\n\n"
             "| phi [deg] | l0 [mm] | particles | flanks of the pours [deg] | mean [deg] | against phi [deg] | "
             "largest final speed [cm/s] |\n"

@@ -270,8 +270,8 @@ def _heap_flanks_near_phi(flanks, phi, where):
 # 14.0 / 30.3 and 24.9 / 36.5 at 4 s, 32.5 / 37.8 and 23.3 / 33.5 at 6 s.
 # Not strict: the flank fit under water swings by 10-25 deg from pour to pour (a second phi = 25 pour, its
 # inlet 1 um off, 2026-12-25: 34.5 / 37.4 at 4 s). At 2.5 mm one phi = 25 pour reads 20.6 / 27.7 at 4 s and
-# 23.7 / 25.3 at 6 s, within the bound throughout; until more pours and phi = 35 are run there (a GPU's
-# work), the test stays at 5 mm
+# 23.7 / 25.3 at 6 s, within the bound throughout; phi = 35 there reads 41.6 / 17.8 at 4 s (2026-12-25),
+# not within it, so the finer spacing is not the cure and the test stays at 5 mm
 # (docs/rheology-investigations.md, "The poured heap under water at 2.5 mm").
 UNDERWATER_REPOSE_SHORTFALLS = {
     25.0: "issue 4: under water the phi = 25 heap stands at 15.8 / 34.4 deg at 4 s, its left flank a tongue "
