@@ -56,7 +56,8 @@ BEGIN, END = "<!-- RHEOLOGY: docs/make_validation.py --only rheology -->", "<!--
 
 
 def rheology_sections(out):
-    """Bingham channel at two Bingham numbers, and the granular collapse at five aspect ratios."""
+    """Bingham channel at two Bingham numbers, the granular collapse at five aspect ratios and the sand
+    bed at rest under water."""
     parts = []
     rows, fig, ax = [], *plt.subplots(figsize=(5, 3.6))
     for cohesion, colour in ((0.2, "C0"), (0.3, "C1")):
@@ -112,7 +113,6 @@ def rheology_sections(out):
                      f"{'not by the end' if np.isnan(r['rest_time']) else format(r['rest_time'], '.1f')} | "
                      f"{r['steps']:,} | {r['wall_seconds']:.0f} s |"
                      for r in sorted((r for rs in runs.values() for r in rs), key=lambda r: (r["aspect"], r["across"])))
-    worst = max(fine, key=lambda r: abs(r["error"]))
     moving = [r for r in fine if r["rest_ratio"] >= 0.01]
     stops = [r["front_stop"] for rs in runs.values() for r in rs]
     parts.append(
@@ -130,29 +130,91 @@ def rheology_sections(out):
         f"![Granular collapse]({img})\n\n| a | particles across | (L - L0)/L0 law | measured | error | "
         "final speed / sqrt(gH) | front stops | at rest | steps | wall time |\n"
         "|---|---|---|---|---|---|---|---|---|---|\n" + rows + "\n\n"
-        f"At {V.COLLAPSE_FINE} across every runout is within {abs(worst['error']):.1%} of the law "
-        f"(the largest error at a = {worst['aspect']:g}); at {V.COLLAPSE_COARSE} across the columns "
-        "run out shorter, and a = 1 at 40 across runs out +18 % (docs/rheology-investigations.md): the runouts grow "
-        "with the resolution and are not yet converged. "
+        + runout_summary(fine) + f" At {V.COLLAPSE_COARSE} across the columns run out shorter; "
+        "docs/rheology-investigations.md has runs at 40 across (\"Granular column collapse\"). "
         + (f"Not at rest at the end: a = {', '.join(format(r['aspect'], 'g') for r in moving)}, "
            f"at {', '.join(format(r['rest_ratio'], '.2%') for r in moving)} of sqrt(gH) (bound 1 %), "
            "a shortfall of issue 4 (docs/rheology-investigations.md, which has other runs of the same "
            "cases). " if moving
            else "Every deposit is at rest at the end. ")
         + "Wall times are as run on two cores, most of them beside another run. "
-        + "One run is one sample: runs that differ only at round-off (other output times) gave a = 4 "
-        "runouts from -4 to -14 % at 10 across, and rest times of 5.0 and 7.1 sqrt(H/g). The fronts stop "
+        + "One run is one sample: runs that differ only at round-off (other output times, 2026-12-25) gave "
+        "a = 1 -6.9 / -7.7 % and a = 2 +22.8 / +23.0 % at 20 across. The fronts stop "
         f"at {min(stops):.1f}-{max(stops):.1f} sqrt(H/g), about the 3 of the experiments (Lajeunesse et al. "
-        "2005), and the deposits "
-        "take longer to come to rest: surface particles creep on near 1 % of sqrt(gH), and surface "
-        "avalanches may run down the upper flank after the front has stopped; docs/rheology-investigations.md has the "
-        "history.\n")
+        "2005), and the deposits take longer to come to rest; docs/rheology-investigations.md has the "
+        "history (\"The wall's mirror along the face, re-measured\").\n")
+    parts.append(sand_bed_section(out))
     return "\n".join(parts)
+
+
+def runout_summary(fine):
+    """One sentence on the fine collapses' runouts against issue 4's 20 %."""
+    past = [r for r in fine if abs(r["error"]) >= 0.20]
+    within = [r for r in fine if abs(r["error"]) < 0.20]
+    text = (f"At {V.COLLAPSE_FINE} across " + ("every runout" if not past else "every other runout")
+            + f" is within {max(abs(r['error']) for r in within):.1%} of the law")
+    if past:
+        text += ("; " + ", ".join(f"a = {r['aspect']:g} runs out {r['error']:+.1%}" for r in past)
+                 + ", past issue 4's 20 % (docs/rheology.md, \"Known shortfalls\")")
+    return text + "."
+
+
+def sand_bed_section(out):
+    """The flat sand bed at rest under water: how far it moves, how fast, and whether its effective
+    pressure carries its buoyant weight."""
+    r = V.sand_bed_at_rest(out / "sand_bed")
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.4))
+    ax1.plot(r["time"], r["moved"], "C0-", label="largest distance from a start position [l0]")
+    ax1.axhline(0.5, color="C0", ls=":", lw=0.8)
+    ax1.set_xlabel("t [s]")
+    ax1.set_ylabel("distance [l0]")
+    ax1.set_ylim(0, 0.55)
+    tw = ax1.twinx()
+    tw.plot(r["time"], 100 * r["speed"] / r["speed_scale"], "C1-", lw=0.8)
+    tw.set_ylabel("largest sand speed [% of sqrt(gH)]", color="C1")
+    ax1.legend(fontsize=7, loc="upper left")
+    rows = r["effective_pressures"]
+    depth = np.array([p["depth"] for p in rows])
+    dd = np.linspace(0, r["bed"], 50)
+    rho_g = rows[0]["expected"] / rows[0]["depth"]
+    ax2.plot(rho_g * dd, dd * 100, "k-", label="(rho_s - rho_w) g (h - y)")
+    ax2.plot([p["measured"] for p in rows], depth * 100, "o", label="taichi-mps")
+    ax2.invert_yaxis()
+    ax2.set_xlabel("effective pressure [Pa]")
+    ax2.set_ylabel("depth under the bed's surface [cm]")
+    ax2.legend(fontsize=7)
+    img = save(fig, "sand_bed_at_rest.png")
+    table = "\n".join(f"| {p['depth'] * 100:.2f} | {p['total']:.1f} | {p['expected']:.1f} | {p['measured']:.1f} | "
+                      f"{p['error']:+.1%} |" for p in rows)
+    return (
+        "## A sand bed at rest under water\n\n`scenes/sand_bed_underwater.toml`: a flat bed of saturated sand "
+        f"(1990 kg/m^3, phi = 30 deg, mu_B = 0.1 Pa s, cap 10^4 Pa s) {r['bed'] * 100:.1f} cm deep under "
+        f"{(r['surface'] - r['bed']) * 100:.1f} cm of water, l0 = {r['spacing'] * 1e3:g} mm "
+        f"({r['sand_particles']} sand and {r['water_particles']} water particles), for {r['time'][-1]:g} s. "
+        "Targets (issue 4): no sand particle moves more than half a spacing in 2 s (read at every 10 ms "
+        "snapshot as the distance to the nearest place sand held at t = 0, since particles are renumbered "
+        "as they are sorted); and the effective pressure, the total pressure less the pore water's "
+        "rho_w g (H - y), carries the bed's buoyant weight (rho_s - rho_w) g (h - y) within 10 % "
+        "(each probe's mean over the last 0.2 s, as in the tanks above): it is what the yield stress "
+        "rests on (docs/rheology.md).\n\n"
+        f"![A sand bed at rest under water]({img})\n\n"
+        f"Measured: the largest distance {r['max_moved']:.3f} l0, the largest sand speed "
+        f"{r['max_speed_ratio']:.3%} of sqrt(gH) ({r['end_speed_ratio']:.3%} at the end), "
+        f"{r['unyielded']:.0%} of the sand at the viscosity cap (unyielded) at the end.\n\n"
+        "| depth [cm] | total pressure [Pa] | buoyant weight [Pa] | effective pressure [Pa] | error |\n"
+        "|---|---|---|---|---|\n" + table + "\n\n"
+        "The top probe lies two spacings under the bed's surface, where the water tank's own error of "
+        "0.4 % of the total pressure is 5 % of the effective. Until 2026-12-25 the walls' no-slip mirror "
+        "also reversed the velocity normal to a wall, a viscous dashpot at the floor that, at the sand's "
+        "capped viscosity, carried 20-31 % of the bed's buoyant weight (effective pressure 0.69-0.80 of it; "
+        "docs/rheology-investigations.md, \"A sand bed at rest\").\n")
 
 
 def write_rheology(out):
     """Replace the part of validation.md between the RHEOLOGY markers (appended if absent)."""
-    block = f"{BEGIN}\n{rheology_sections(out)}\n{END}"
+    dated = (f"*The sand cases below: generated {datetime.date.today()} (`python docs/make_validation.py "
+             "--only rheology`), CPU, float32.*")
+    block = f"{BEGIN}\n{dated}\n\n{rheology_sections(out)}\n{END}"
     page = (ROOT / "docs" / "validation.md").read_text()      # after the runs: others may have edited it
     if BEGIN in page and END in page:
         page = page[:page.index(BEGIN)] + block + page[page.index(END) + len(END):]

@@ -2,9 +2,10 @@
 weights and per-row wall coefficients stored once a solve (cache_row, cached_row), against the
 formula of the module's docstring evaluated on the host pair by pair:
 
-    K(x)_i = sum_j mu_ij (x_i - x_j) w_ij + mu_i sum_walls beta_j w_ij x_i,   beta_j = 1 + s_j / d_i,
+    K(x)_i = sum_j mu_ij (x_i - x_j) w_ij + mu_i sum_walls beta_j w_ij T_j x_i,   beta_j = 1 + s_j / d_i,
 
-with its diagonal sum_j mu_ij w_ij + mu_i sum_walls beta_j w_ij (the Jacobi preconditioner)."""
+T_j = I - n_j n_j^T (the mirror reverses the velocity along each wall's face only), with its
+diagonal sum_j mu_ij w_ij + mu_i sum_walls beta_j w_ij diag(T_j) (the Jacobi preconditioner)."""
 import numpy as np
 
 from taichi_mps.physics.params import STEP_LAYOUT
@@ -14,7 +15,7 @@ from taichi_mps.physics.viscosity import FACE_PATCH, MIN_FACE_DISTANCE
 def _reference_rows(nw, n, nbr, first, pos, mu, wnear, wall_normal, wall_depth, x, re, l0):
     """K(x)_i and its diagonal for the moving particles i (non-periodic domain), in float64."""
     K = np.zeros((n, 2))
-    D = np.zeros(n)
+    D = np.zeros((n, 2))
     for i in range(nw, n):
         di = re
         jw = wnear[i]
@@ -24,20 +25,21 @@ def _reference_rows(nw, n, nbr, first, pos, mu, wnear, wall_normal, wall_depth, 
             if np.linalg.norm(d - dn * wall_normal[jw]) <= FACE_PATCH * l0:
                 di = dn - wall_depth[jw]
         di = max(di, MIN_FACE_DISTANCE * l0)
-        bw = 0.0
+        bw = np.zeros((2, 2))
         for j in nbr[first[i]:first[i + 1]]:
             r = np.linalg.norm(pos[j] - pos[i])
             if r >= re:
                 continue
             w = (1.0 - r / re) ** 3
             if j < nw:
-                bw += (1.0 + wall_depth[j] / di) * w
+                nj = wall_normal[j]
+                bw += (1.0 + wall_depth[j] / di) * w * (np.eye(2) - np.outer(nj, nj))
             else:
                 mij = 2 * mu[i] * mu[j] / (mu[i] + mu[j]) if mu[i] + mu[j] > 0 else 0.0
                 K[i] += mij * (x[i] - x[j]) * w
                 D[i] += mij * w
-        K[i] += mu[i] * bw * x[i]
-        D[i] += mu[i] * bw
+        K[i] += mu[i] * bw @ x[i]
+        D[i] += mu[i] * np.diag(bw)
     return K[nw:], D[nw:]
 
 
@@ -47,7 +49,7 @@ def test_the_operator_of_the_implicit_solve_is_the_harmonic_mean_laplacian_with_
     single-precision round-off of the host's evaluation."""
     import taichi as ti
     from taichi_mps.physics.grid import Arr, VecArr, grid_info
-    from taichi_mps.physics.implicit_viscosity import cache_row, cached_row
+    from taichi_mps.physics.implicit_viscosity import Mat2Arr, cache_row, cached_row
     from taichi_mps.physics.params import step_params
     from taichi_mps.scene.build import build_particles
     from taichi_mps.scene.load import load_scene
@@ -56,8 +58,8 @@ def test_the_operator_of_the_implicit_solve_is_the_harmonic_mean_laplacian_with_
 
     @ti.kernel
     def rows(ga: Arr, pa: Arr, nw: ti.i32, n: ti.i32, nbr: Arr, first: Arr, pos: VecArr, mat: Arr,
-             mu: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr, slot_w: Arr, wall_coef: Arr,
-             x: VecArr, kx: VecArr, dsum: Arr):
+             mu: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr, slot_w: Arr, wall_coef: Mat2Arr,
+             x: VecArr, kx: VecArr, dsum: VecArr):
         g = grid_info(ga)
         P = step_params(pa, 0.0)
         for i in range(nw, n):
@@ -83,9 +85,9 @@ def test_the_operator_of_the_implicit_solve_is_the_harmonic_mean_laplacian_with_
     x = ti.Vector.ndarray(2, s.real, size)
     x.from_numpy(xs)
     kx = ti.Vector.ndarray(2, s.real, size)
-    dsum = ti.ndarray(s.real, size)
+    dsum = ti.Vector.ndarray(2, s.real, size)
     slot_w = ti.ndarray(s.real, L.nbr.shape[0])
-    wall_coef = ti.ndarray(s.real, size)
+    wall_coef = ti.Matrix.ndarray(2, 2, s.real, size)
     rows(sim.grid.info, sim.step_array, nw, n, L.nbr, L.first, s.pos, s.mat, s.mu, s.wnear,
          s.wall_normal, s.wall_depth, slot_w, wall_coef, x, kx, dsum)
 
@@ -98,11 +100,12 @@ def test_the_operator_of_the_implicit_solve_is_the_harmonic_mean_laplacian_with_
                                    float(params["re_l"]), float(params["l0"]))
     K, D = kx.to_numpy()[nw:n], dsum.to_numpy()[nw:n]
     # round-off: each row sums terms of size up to D_i |x|, so compare against that scale
-    scale = D_ref * (np.abs(xs[nw:n]).max(axis=1) + np.abs(xs).max()) + 1e-30
+    scale = D_ref.max(axis=1) * (np.abs(xs[nw:n]).max(axis=1) + np.abs(xs).max()) + 1e-30
     assert np.abs(K_ref).max() > 0
     assert (np.abs(K - K_ref).max(axis=1) / scale).max() < 1e-5
     assert (np.abs(D - D_ref) / (D_ref + 1e-30)).max() < 1e-5
-    wall_rows = wall_coef.to_numpy()[nw:n] > 0
+    wc = wall_coef.to_numpy()[nw:n]
+    wall_rows = np.abs(wc).max(axis=(1, 2)) > 0
     assert wall_rows.any()                                      # the walls' no-slip part is in it
     assert wall_rows.sum() < n - nw                              # and not in every row
 
@@ -155,7 +158,7 @@ def test_a_solve_started_from_the_last_acceleration_meets_the_goal_of_a_start_fr
     def residual(x):
         K, D = _reference_rows(*args, x, re, l0)
         r = b - (rho * x[nw:n] + coef * K)
-        return np.sqrt(((r * r).sum(axis=1) / (rho[:, 0] + coef * D)).sum())
+        return np.sqrt((r * r / (rho + coef * D)).sum())
 
     ref = residual(vel)
     assert ref > 0

@@ -46,7 +46,9 @@ def test_bingham_channel_plug_converged(ti_session, tmp_path, cohesion):
 def test_granular_collapse_runout_and_rest(ti_session, tmp_path):
     """Dry column collapse, a = 2, 10 particles across: runout (L - L0)/L0 within 20 % of Lube et al.
     (2005), 1.2 a = 2.4, and the deposit at rest: no speed above 1 % of sqrt(g H) at the end
-    (8 sqrt(H/g), validation.COLLAPSE_END)."""
+    (8 sqrt(H/g), validation.COLLAPSE_END). On the bound: +19.5 % since 2026-12-25 (+3.9 % before
+    the no-slip mirror was taken along the face; at 20 across a = 2 runs out +23.8 %, a shortfall
+    of the slow test)."""
     r = V.granular_collapse(tmp_path, 2.0)
     assert abs(r["error"]) < 0.20, f"runout {r['runout']:.2f} against {r['expected']:.2f}"
     assert r["rest_ratio"] < 0.01, f"still moving at {r['rest_ratio']:.1%} of sqrt(gH)"
@@ -67,19 +69,20 @@ def test_settling_times_of_a_collapse_history():
 
 
 # Judged at 8 sqrt(H/g) (validation.COLLAPSE_END), by when every deposit has come to rest. Measured
-# 2026-12-14 at 20 across (validation.COLLAPSE_FINE): runouts -1.3, +12.5, +8.3, -8.0, -3.4 % for
-# a = 0.5, 1, 2, 4, 8, every speed below 1 % of sqrt(gH) from 6.1, 5.6, 7.4, 4.6 sqrt(H/g) on for
-# a = 0.5, 2, 4, 8; at a = 1 (this test's run) a patch of the upper flank, 50 particles, which had
-# slowed to 2.4 mm/s, slides again from 0.78 s and moves at 1.52 % at the end. Two more a = 1 runs,
-# outputs every 1/47 and 1/53 of the run: +5.0 and +4.7 %, at rest (0.52 and 0.43 %). At 10 across the
-# runouts were -18.2, -17.6, +3.9, -15.4, -11.7 % and a = 1's summit particles crept at 1.10 %
-# (docs/validation.md has both resolutions).
+# 2026-12-25 at 20 across (validation.COLLAPSE_FINE), since the walls' no-slip mirror reverses only
+# the velocity along a face (docs/method.md): runouts -2.9, -7.8, +23.8, +2.9, +0.8 % for a = 0.5, 1,
+# 2, 4, 8, every deposit at rest (0.20-0.51 % of sqrt(gH) at the end). a = 1 in two more runs (outputs
+# every 1/47 and 1/53 of the run) -6.9 / -7.7 %, at rest; a = 2 +22.8 / +23.0 %. Before (the mirror's
+# normal part a viscous dashpot at the floor): -1.3, +13.0, +12.9, -5.2, +13.3 %, and a = 1 not at
+# rest in two of four runs (a patch of the upper flank sliding again, 1.28-1.52 %). At 10 across the
+# runouts are -10.5, -8.9, +19.5, -8.9 % for a = 0.5 to 4 (docs/validation.md has both resolutions).
 # Aspect ratios that do not yet hold, with the reason (strict xfail), and those within a few per cent
 # of a bound, where a run may land on either side (not strict).
-COLLAPSE_SHORTFALLS = {1.0: "issue 4: on the bound: in one of three a = 1 runs a patch of the upper flank "
-                            "slides again after it had slowed, at 1.5 % of sqrt(gH) at 8 sqrt(H/g) (bound "
-                            "1 %); the other two are at rest (docs/rheology.md)"}
-COLLAPSE_AT_TOLERANCE = {1.0}
+COLLAPSE_SHORTFALLS = {2.0: "issue 4: a = 2 runs out +22.8 to +23.8 % in three runs at 20 across (bound 20 %): "
+                            "2.97 L0, on the law's tall-column branch 1.9 a^(2/3) = 3.02 rather than 1.2 a = "
+                            "2.4 (docs/rheology-investigations.md, \"The wall's mirror along the face, "
+                            "re-measured\")"}
+COLLAPSE_AT_TOLERANCE = set()
 
 
 def with_shortfalls(values, shortfalls, at_tolerance=(), raises=None):
@@ -102,53 +105,55 @@ def test_granular_collapse_aspect_ratios(ti_session, tmp_path, aspect):
     assert r["rest_ratio"] < 0.01, f"still moving at {r['rest_ratio']:.1%} of sqrt(gH)"
 
 
+# A bed of saturated sand under still water (scenes/sand_bed_underwater.toml, 10 particles deep at
+# 5 mm). Its effective pressure, the total pressure less the pore water's, is what its yield stress
+# rests on, and it must carry the bed's buoyant weight. Until the no-slip mirror reversed only the
+# velocity along a wall's face, the mirror's normal part was a viscous dashpot at the floor that, at
+# the sand's capped viscosity, carried 20-31 % of that weight at 5 mm (36-54 % at 1 cm): the bed's
+# effective pressure read 0.69-0.80 of the buoyant weight at 5 mm, and 0.95-0.98 with the mirror along
+# the face (docs/rheology-investigations.md, "A sand bed at rest"). The top probe lies two spacings
+# under the bed's surface, where 0.4 % of the total pressure (the water tank's own error) is 5 % of
+# the effective.
+BED_PRESSURE_TOLERANCE = 0.10
+
+
+def _assert_bed_carries_its_weight(r):
+    assert len(r["effective_pressures"]) == 3
+    for p in r["effective_pressures"]:
+        assert abs(p["error"]) < BED_PRESSURE_TOLERANCE, \
+            f"effective pressure {p['measured']:.1f} Pa against {p['expected']:.1f} at {p['depth']:.3f} m"
+
+
+def test_nearest_start_distance_reads_a_shift_whatever_the_numbering():
+    """A lattice renumbered and shifted by 0.1 l0 reads 0.1 everywhere; a particle moved 0.7 l0 along
+    a row reads 0.3, its distance to the next lattice site."""
+    g = np.stack(np.meshgrid(np.arange(5.0), np.arange(4.0)), -1).reshape(-1, 2)
+    now = g[np.random.default_rng(1).permutation(len(g))] + [0.1, 0.0]
+    assert np.allclose(V.nearest_start_distance(g, now), 0.1)
+    moved = g.copy()
+    moved[7, 0] += 0.7
+    d = V.nearest_start_distance(g, moved)
+    assert d[7] == pytest.approx(0.3) and np.allclose(np.delete(d, 7), 0.0)
+
+
+def test_sand_bed_under_water_carries_its_buoyant_weight(ti_session, tmp_path):
+    """The bed's effective pressure at three depths against (rho_s - rho_w) g (h - y), over 0.1-0.3 s
+    (it settles within 0.02 s of the hydrostatic start): within BED_PRESSURE_TOLERANCE."""
+    r = V.sand_bed_at_rest(tmp_path, ["scene.end_time=0.3"])
+    _assert_bed_carries_its_weight(r)
+
+
 @pytest.mark.slow
 def test_sand_layer_under_water_stays_at_rest(ti_session, tmp_path):
-    """A flat sand layer (5 particles) under 0.1 m of water, 2 s (17k steps: about two minutes, hence
-    the slow set; passed 2026-12-12 and again 2026-12-13): no sand particle ends more than half a
-    spacing from a place a sand particle held at t = 0 (particles are renumbered as they are sorted, so
-    positions are matched to the nearest start position), and the largest sand speed stays small."""
-    from conftest import BASE
-    from taichi_mps.scene.build import build_particles
-    from taichi_mps.scene.load import load_scene
-    from taichi_mps.runner import run_scene
-    path = tmp_path / "layer.toml"
-    path.write_text(BASE.replace("end_time = 0.05", "end_time = 2.0") + """
-[materials.sand]
-density = 1990.0
-rheology = "bingham"
-viscosity = 0.1
-friction_angle = 30.0
-
-[[walls]]
-shape = "tank"
-min = [0.0, 0.0]
-max = [0.3, 0.2]
-
-[[fluids]]
-material = "sand"
-min = [0.0, 0.0]
-max = [0.3, 0.05]
-
-[[fluids]]
-material = "water"
-min = [0.0, 0.0]
-max = [0.3, 0.15]
-
-[output]
-every = 0.5
-snapshots = true
-""")
-    scene = load_scene(path)
-    assert run_scene(scene, build_particles(scene), tmp_path / "out", video=False, quiet=True) == 0
-    snaps = list(V.snapshots(tmp_path / "out"))
-    sand = lambda z: z["position"][z["material"] == list(z["material_names"]).index("sand")]
-    start, end = sand(snaps[0]), sand(snaps[-1])
-    moved = np.sqrt(((end[:, None, :] - start[None, :, :]) ** 2).sum(-1)).min(axis=1)
-    assert moved.max() < 0.5 * scene.spacing, f"a sand particle moved {moved.max() / scene.spacing:.2f} l0"
-    z = snaps[-1]
-    speed = np.linalg.norm(z["velocity"][z["material"] == list(z["material_names"]).index("sand")], axis=1)
-    assert speed.max() < 0.01 * np.sqrt(9.81 * 0.15)
+    """Issue 4: the bed under 0.1 m of water for 2 s (34k steps, about four minutes): no sand particle
+    ends more than half a spacing from a place a sand particle held at t = 0, at any snapshot
+    (validation.nearest_start_distance: particles are renumbered as they are sorted), its largest
+    speed below 1 % of sqrt(g H), and its effective pressure carrying its buoyant weight."""
+    r = V.sand_bed_at_rest(tmp_path)
+    assert r["time"][-1] == pytest.approx(2.0)
+    assert r["max_moved"] < 0.5, f"a sand particle moved {r['max_moved']:.2f} l0"
+    assert r["max_speed_ratio"] < 0.01, f"sand moved at {r['max_speed_ratio']:.2%} of sqrt(gH)"
+    _assert_bed_carries_its_weight(r)
 
 
 def _heap_profile(angle, plateau_dips=()):
@@ -314,11 +319,12 @@ def test_submerged_slope_slumps_to_the_friction_angle(ti_session, tmp_path, phi)
 # 0.25 s from 40 deg, and stops at 22.3 / 21.9 deg for phi = 25 and 32.6 / 31.4 for phi = 35 (with the
 # plastic viscosity at 1 Pa s instead of 0.1: 33.5 / 32.8). With the vertical overburden as the floor,
 # 23.8 / 23.3 and 38.4 / 36.1 (docs/rheology.md).
-DRY_SLOPE_SHORTFALLS = {25.0: "issue 4: the dry slump runs past phi = 25 to 22.3 / 21.9 deg (bound 22; "
-                              "docs/rheology.md)",
-                        35.0: "issue 4: the dry slump runs past phi = 35 to 32.6 / 31.4 deg (bound 32; "
-                              "docs/rheology.md)"}
-DRY_SLOPE_AT_TOLERANCE = {25.0}
+# Measured 2026-12-25 since the walls' no-slip mirror reverses only the velocity along a face: 23.7 /
+# 23.1 deg for phi = 25, 32.1 / 32.3 for phi = 35 (before, with the mirror's normal part a viscous
+# dashpot at the floor: 22.3 / 21.9 and 32.6 / 31.4).
+DRY_SLOPE_SHORTFALLS = {35.0: "issue 4: on the bound: the dry slump runs to 32.1 / 32.3 deg for phi = 35 "
+                              "(bound 32; docs/rheology.md)"}
+DRY_SLOPE_AT_TOLERANCE = {35.0}
 
 
 @pytest.mark.slow

@@ -1,15 +1,16 @@
 """Implicit viscous predictor: a matrix-free, Jacobi-preconditioned conjugate-gradient solve.
 
 Unyielded sand needs an apparent viscosity of 10^3 Pa s or more, and an explicit viscous term then
-needs steps of 10^-7 s. Instead the predictor solves, per velocity component,
+needs steps of 10^-7 s. Instead the predictor solves
 
     rho_i u*_i + dt K(u*)_i = rho_i (u^n_i + dt (g + f_i)),
-    K(u)_i = 2d/(lambda n0) [ sum_j mu_ij (u_i - u_j) w_ij + sum_walls mu_i beta_ij u_i w_ij ],
+    K(u)_i = 2d/(lambda n0) [ sum_j mu_ij (u_i - u_j) w_ij + mu_i sum_walls beta_ij w_ij T_j u_i ],
 
 the backward-Euler form of eq 7-8 (harmonic-mean viscosities, no-slip wall extrapolation with
-beta = 1 + s_j/d_i as in viscosity.py; f is the explicit noise damping). Multiplying each row by
-rho_i makes the operator symmetric positive definite (K is a weighted graph Laplacian plus a
-non-negative diagonal), so conjugate gradients apply; the Jacobi preconditioner is its diagonal.
+beta = 1 + s_j/d_i along each wall face, T_j = I - n_j n_j^T, as in viscosity.py; f is the explicit
+noise damping). Multiplying each row by rho_i makes the operator symmetric positive definite (K is
+a weighted graph Laplacian plus a symmetric non-negative 2 x 2 block per row), so conjugate
+gradients apply; the Jacobi preconditioner is its diagonal (per component).
 The time step is then set by the acoustic and advective limits alone.
 
 The dot products of CG are summed in a fixed order (per-particle terms, then sums over fixed chunks of
@@ -17,7 +18,7 @@ particles, then a serial sum of the chunks), never by float atomics whose order 
 the iterates, and so every run of a scene, are reproducible bit for bit (solver.deterministic).
 The pair weights do not change during a solve: `start_cg` makes the solve's one neighbour pass
 (`cache_row`), storing each list slot's weight w_ij (0 out of range and for walls) and each row's wall
-coefficient mu_i sum beta_j w_ij, and the starting residuals, the Jacobi diagonal and every iteration
+coefficient mu_i sum beta_j w_ij T_j (a 2 x 2 matrix), and the starting residuals, the Jacobi diagonal and every iteration
 apply K from them (`cached_row`), without a distance, a square root or a wall lookup per pair: a step of the
 poured heap under water at 2.5 mm (17k particles), 80 % of it the solve, is 15-25 % shorter on two
 cores than with K recomputed from the positions each iteration, for 4 bytes per list slot (about 150
@@ -43,12 +44,13 @@ from .grid import Arr, GridInfo, VecArr, grid_info, min_image
 from . import integrate
 from .kernel import weight
 from .params import DIM, StepParams, serial_light, step_params
-from .viscosity import face_distance, harmonic_mean
+from .viscosity import along_face, face_distance, harmonic_mean
 
 SUM_CHUNK = 256       # particles per partial sum of the fixed-order reductions
 CG_BLOCK = 3          # CG iterations per launch (the host reads the residual between launches)
 Vec64 = ti.types.vector(3, ti.f64)   # the per-particle terms of up to three fixed-order sums
 Vec64Arr = ti.types.ndarray(dtype=Vec64, ndim=1)
+Mat2Arr = ti.types.ndarray(dtype=ti.math.mat2, ndim=1)
 
 
 @ti.func
@@ -57,12 +59,12 @@ def cache_row(g: GridInfo, P: StepParams, i, nw, nbr: ti.template(), first: ti.t
               wall_depth: ti.template(), slot_w: ti.template(), wall_coef: ti.template()):
     """Row i's constants of K for one solve (a neighbour pass): slot_w[m] = w_ij of each moving
     neighbour in range (0 for the others and for walls), wall_coef[i] = mu_i sum_walls beta_j w_ij
-    (0 without no-slip; beta_j = 1 + s_j/d_i)."""
+    along_face(n_j) (0 without no-slip; beta_j = 1 + s_j/d_i)."""
     re2 = P.re_l * P.re_l
     xi = pos[i]
     di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
     inv_di = 1.0 / di
-    bw = 0.0
+    bw = ti.math.mat2(0.0)
     for m in range(first[i], first[i + 1]):
         j = nbr[m]
         d = min_image(g, pos[j] - xi)
@@ -71,10 +73,10 @@ def cache_row(g: GridInfo, P: StepParams, i, nw, nbr: ti.template(), first: ti.t
         if r2 < re2:
             w = weight(ti.sqrt(r2), P.re_l)
             if j < nw:
-                bw += (1.0 + wall_depth[j] * inv_di) * w
+                bw += (1.0 + wall_depth[j] * inv_di) * w * along_face(wall_normal[j])
                 w = 0.0
         slot_w[m] = w
-    wall_coef[i] = 0.0
+    wall_coef[i] = ti.math.mat2(0.0)
     if P.no_slip:
         wall_coef[i] = mu[i] * bw
 
@@ -95,15 +97,16 @@ def cached_row(i, nbr: ti.template(), first: ti.template(), mu: ti.template(), s
             mij = harmonic_mean(mui, mu[j])
             acc += mij * (xv - x[j]) * w
             dsum += mij * w
-    return acc + wall_coef[i] * xv, dsum + wall_coef[i]
+    wc = wall_coef[i]
+    return acc + wc @ xv, dsum + ti.math.vec2(wc[0, 0], wc[1, 1])
 
 
 @ti.kernel
 def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first: Arr, pos: VecArr,
              mat: Arr, mat_rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr, wall_depth: Arr,
-             vel: VecArr, acc: VecArr, pred_acc: VecArr, x: VecArr, diag: Arr, r: VecArr, z: VecArr,
+             vel: VecArr, acc: VecArr, pred_acc: VecArr, x: VecArr, diag: VecArr, r: VecArr, z: VecArr,
              p: VecArr, ap: VecArr, terms: Vec64Arr, partial: Vec64Arr, sums: Arr, slot_w: Arr,
-             wall_coef: Arr):
+             wall_coef: Mat2Arr):
     """The solve's start, b = rho (u^n + dt acc_explicit): the rows' constants (cache_row); the
     reference residual b - A u^n, whose r.z sets the stopping goal (sums[6]), and the residual of the
     guess x0 = u^n + dt pred_acc (the last step's predictor acceleration); x0 is the guess if its r.z
@@ -130,7 +133,8 @@ def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first
             ri = b - (rho * x[i] + coef * kx)
             ap[i] = r_ref           # ap is free until the iterations
             r[i] = ri
-            t = Vec64(r_ref.dot(r_ref), ri.dot(ri), b.dot(b)) / diag[i]
+            inv = 1.0 / diag[i]
+            t = Vec64((r_ref * r_ref * inv).sum(), (ri * ri * inv).sum(), (b * b * inv).sum())
         terms[i] = t
     chunks = (n - nw + SUM_CHUNK - 1) // SUM_CHUNK
     _chunk_sums(terms, partial, nw, n, chunks)
@@ -157,8 +161,8 @@ def start_cg(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first
 @ti.kernel
 def cg_iterations(ga: Arr, pa: Arr, dt: float, nw: ti.i32, n: ti.i32, nbr: Arr, first: Arr,
                   pos: VecArr, mat: Arr, mat_rho: Arr, mu: Arr, wnear: Arr, wall_normal: VecArr,
-                  wall_depth: Arr, diag: Arr, x: VecArr, r: VecArr, z: VecArr, p: VecArr, ap: VecArr,
-                  terms: Vec64Arr, partial: Vec64Arr, sums: Arr, slot_w: Arr, wall_coef: Arr,
+                  wall_depth: Arr, diag: VecArr, x: VecArr, r: VecArr, z: VecArr, p: VecArr, ap: VecArr,
+                  terms: Vec64Arr, partial: Vec64Arr, sums: Arr, slot_w: Arr, wall_coef: Mat2Arr,
                   goal: ti.f64, max_iterations: ti.i32):
     """CG_BLOCK preconditioned CG iterations, each done only while the solve is active (sums[2]):
     the residual r.z (sums[0]) above ``goal``, fewer than ``max_iterations`` done (sums[3]) and no
@@ -262,14 +266,14 @@ class ImplicitViscosity:
     def __init__(self, capacity, real, tolerance=1e-4, max_iterations=500):
         vec = lambda: ti.Vector.ndarray(2, real, capacity)
         self.x, self.r, self.z, self.p, self.ap = vec(), vec(), vec(), vec(), vec()
-        self.diag = ti.ndarray(real, capacity)
+        self.diag = ti.Vector.ndarray(2, real, capacity)
         # r.z, b.b/diag, active, iterations done, alpha, beta, r.z of u^n, guess taken: a host array
         # the kernels write into directly (as the step's stats), so reading the residual between
         # launches costs no launch
         self.sums = np.zeros(8, np.float64)
         self.terms = ti.Vector.ndarray(3, ti.f64, capacity)
         self.partial = ti.Vector.ndarray(3, ti.f64, capacity // SUM_CHUNK + 1)
-        self.wall_coef = ti.ndarray(real, capacity)
+        self.wall_coef = ti.Matrix.ndarray(2, 2, real, capacity)
         self.real = real
         self.slot_w = None        # w_ij per neighbour-list slot, sized to the lists (_slots)
         self.tolerance = tolerance
@@ -279,10 +283,11 @@ class ImplicitViscosity:
         self.guessed = 0          # solves started from the last step's acceleration (start_cg)
 
     def bytes_per_particle(self, slots_per_particle=0.0):
-        """Scratch bytes per particle slot: x, r, z, p, ap; diag and the wall coefficients; the f64
-        terms (three); and w_ij per neighbour slot (``slots_per_particle`` of them)."""
+        """Scratch bytes per particle slot: x, r, z, p, ap; diag (two) and the wall coefficients (a
+        2 x 2 matrix); the f64 terms (three); and w_ij per neighbour slot (``slots_per_particle`` of
+        them)."""
         real = 8 if self.x.dtype == ti.f64 else 4
-        return 5 * 2 * real + 2 * real + 3 * 8 + slots_per_particle * real
+        return 5 * 2 * real + 6 * real + 3 * 8 + slots_per_particle * real
 
     def _slots(self, nl):
         """The per-slot weights, as large as the neighbour lists' storage (grown with it)."""

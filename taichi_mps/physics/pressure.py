@@ -32,7 +32,8 @@ from .mps import FULL_SUPPORT, corrected, gradient_term, moment_term
 from .params import DIM, StepParams
 from .pore_pressure import buoyant_density, overburden_floor, pore_pressure
 from .rheology import BINGHAM, apparent_viscosity
-from .viscosity import face_distance, harmonic_mean, fit_basis, mirror_pair, velocity_fit, viscous_finish
+from .viscosity import (along_face, face_distance, harmonic_mean, fit_basis, mirror_pair, velocity_fit,
+    viscous_finish)
 
 
 @ti.func
@@ -150,7 +151,7 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
         lap = ti.math.vec2(0.0, 0.0)       # the fused viscous sums (viscosity.viscous_finish)
         plain = ti.math.vec2(0.0, 0.0)
         hyper = ti.math.vec2(0.0, 0.0)
-        bw = 0.0
+        bw = ti.math.mat2(0.0)     # sum over walls of beta_j w_ij along_face(n_j)
         bvec = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0])   # sum over walls of fit_basis(r_ij) w_ij
         mirror = ti.math.vec2(0.0, 0.0)
         si = slip[i]
@@ -163,7 +164,7 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
                 e = gradient_term(d, r2, w)
                 if ti.static(fused):                # re_l = re_n (Simulation.fused)
                     if j < nw:
-                        bw += (1.0 + wall_depth[j] * inv_di) * w
+                        bw += (1.0 + wall_depth[j] * inv_di) * w * along_face(wall_normal[j])
                         bvec += fit_basis(d, P.re_l) * w
                     else:
                         dv = vel[j] - ui
@@ -182,7 +183,8 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
                     wsum += w
                     du = vel[j] - ui
                     if j < nw and P.no_slip:
-                        du = -(1.0 + wall_depth[j] * inv_di) * ui   # the wall's mirrored velocity
+                        # the wall's mirrored velocity: reversed along the face, even normal to it
+                        du = -(1.0 + wall_depth[j] * inv_di) * (along_face(wall_normal[j]) @ ui)
                     grad_u += du.outer_product(d) * (w / r2)
                 a += p[j] * e
                 b += e

@@ -5,9 +5,16 @@ a yield stress (Simulation.fused), summed in the pressure-gradient pass (pressur
 state; both end in `viscous_finish`.
 
 No-slip walls: a wall or dummy particle j at depth s_j behind the face takes the velocity
-u_j = -(s_j / d_i) u_i for the fluid particle i at distance d_i in front of it (Morris et al. 1997),
-so the velocity interpolated between them vanishes at the wall face, half a spacing in front of the
-wall particle centres, not at the centres themselves. Free-slip walls contribute nothing.
+u_j = -(s_j / d_i) u_i along the face for the fluid particle i at distance d_i in front of it (Morris
+et al. 1997), so the velocity interpolated between them vanishes at the wall face, half a spacing in
+front of the wall particle centres, not at the centres themselves. Normal to the face it takes the
+particle's own normal velocity (an even mirror; `along_face`): at an impermeable no-slip wall the
+normal velocity and, by continuity, its normal derivative both vanish, so the wall exerts no normal
+viscous force. The odd mirror of the normal velocity was a viscous dashpot under every particle
+approaching or leaving a wall: with sand's capped viscosity (10^4 Pa s) it carried a fifth to a
+third of a resting bed's buoyant weight, and its effective pressure, and with it its yield stress,
+was that much too low (docs/rheology-investigations.md, "A sand bed at rest"). The pressure, not
+the viscosity, holds a particle off a wall. Free-slip walls contribute nothing.
 
 Noise damping: WC-MPS with the minimum-pressure gradient (eq 6) is not energy-conserving, and a tank
 at rest slowly fills with particle-scale velocity noise. The predictor therefore adds a
@@ -43,6 +50,15 @@ FACE_PATCH = 0.55          # of l0: half the face a wall particle stands for (it
 HYPER_MIRROR_SHARE = 0.5   # the share of the no-slip mirror's slip response in the hyperviscosity
 WELL_POSED = 0.1           # det(sum r r^T w) / (tr/2)^2 below this: no gradient (too one-sided a neighbourhood)
 QUADRATIC_POSED = 0.02     # a pivot of the quadratic fit below this share of its diagonal: no curvature
+
+
+@ti.func
+def along_face(nrm):
+    """I - n n^T for a wall particle's face normal n: the part of a velocity that the no-slip mirror
+    reverses (the normal part is mirrored evenly, see the module docstring). Summed over the walls as
+    bw = sum_j beta_j w_ij along_face(n_j), beta_j = 1 + s_j / d_i, the mirror's drag on particle i
+    is mu_i bw u_i; in a corner the two faces together hold both components."""
+    return ti.Matrix.identity(float, DIM) - nrm.outer_product(nrm)
 
 
 @ti.func
@@ -87,15 +103,15 @@ def viscous_finish(g: GridInfo, P: StepParams, i, nw, nbr: Ref, first: Ref, pos:
                    mat_kind: Ref, mat_rho: Ref, xi, ui, mui, bw, bvec, lap, plain, hyper, mirror, lap_new: Ref):
     """The viscous acceleration of particle i from its neighbour sums (lap = sum mu_ij du w, plain = sum
     du w, hyper = sum (lap_old_j - lap_old_i) w, mirror = sum of mirror_pair w over the moving
-    neighbours; bw = sum beta_j w, bvec = sum fit_basis(r_ij) w over the walls): the walls' no-slip
+    neighbours; bw = sum beta_j w along_face(n_j), bvec = sum fit_basis(r_ij) w over the walls): the walls' no-slip
     mirror, the hyperviscosity with its wall terms, and lap_new[i] = lap(u)_i for the next step's
     hyperviscosity. Shared by the predictor's pass and the fused pressure-gradient pass (pressure.py)."""
     coef = 2.0 * DIM / (P.lam * P.n0_lap)
     if P.no_slip:
-        # the walls' mirrored velocities -beta_j u_i, summed once (u_i is common to them)
-        lap -= mui * bw * ui
+        # the walls' mirrored velocities, -beta_j u_i along each face, summed once (u_i is common)
+        lap -= mui * (bw @ ui)
         # the inner Laplacian's wall velocity: the particle's fit, exact for every quadratic field
-        if bw > 0.0:
+        if bw.trace() > 0.0:
             plain += velocity_fit(g, P, i, nw, nbr, first, pos, vel, xi, ui).transpose() @ bvec
     lap_new[i] = coef * plain
     return coef * lap / mat_rho[mat[i]] + hyperviscous(P, mat_kind[mat[i]], hyper, mirror)
@@ -210,7 +226,7 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr:
         hyper = ti.math.vec2(0.0, 0.0)
         li = lap_old[i]
         inv_di = 1.0 / di
-        bw = 0.0
+        bw = ti.math.mat2(0.0)     # sum over walls of beta_j w_ij along_face(n_j)
         bvec = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0])   # sum over walls of fit_basis(r_ij) w_ij
         mirror = ti.math.vec2(0.0, 0.0)
         si = slip[i]
@@ -224,7 +240,7 @@ def viscous_acceleration(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr:
             if r2 < re2:
                 w = weight(ti.sqrt(r2), P.re_l)
                 if j < nw:
-                    bw += (1.0 + wall_depth[j] * inv_di) * w      # beta_j w_j
+                    bw += (1.0 + wall_depth[j] * inv_di) * w * along_face(wall_normal[j])
                     bvec += fit_basis(d, P.re_l) * w
                 else:
                     du = vel[j] - ui

@@ -16,5 +16,6 @@ from .collapse import (COLLAPSE_COARSE, COLLAPSE_END, COLLAPSE_FINE, granular_co
     lube_runout, settling_times)
 from .heaps import (REPOSE_SHIFTS, column_profile, contiguous_body, flank_angles, heap_measure,
     profile_flanks, profile_shape_exponents, repose, repose_runs, repose_summary, slope_slump)
+from .bed import nearest_start_distance, sand_bed_at_rest
 from .hopper import (HOPPER_LIQUID, HOPPER_LIQUID_RESOLVED, LIQUID_FIT_END, beverloo_fit,
     discharge_quarters, hopper_discharge, hopper_level, hopper_sound_speed)
