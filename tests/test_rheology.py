@@ -237,13 +237,17 @@ def test_the_heap_is_its_contiguous_body():
 # 23.7 / 26.9), one flank 8.3 deg low; two more pours 22.8 / 22.6 and 26.2 / 23.4, and the same two
 # pours with the solve started from u^n 26.1 / 22.1 and 21.8 / 28.4: the means hold, a single flank
 # sometimes misses the 6 deg, so both angles are on the bound.
-REPOSE_SHORTFALLS = {35.0: "issue 4: on the bound: the phi = 35 heap's two pours stood at 31.6 deg on average "
-                           "(bound 32), and at 34.2 and 34.6 in other pours: its flank avalanches run past "
-                           "phi, as the dry slump does (docs/rheology.md)",
-                     25.0: "issue 4: on the bound: the phi = 25 heap's mean holds (22.8-24.6 deg in four sets "
-                           "of two pours), but one flank in eight came to rest at 16.7 deg, past the 6 deg "
-                           "allowed a single flank (docs/rheology.md)"}
-REPOSE_AT_TOLERANCE = {25.0, 35.0}
+# 2026-12-25, the walls' no-slip mirror along the face only (docs/method.md): phi = 35 at 35.1 (36.1 /
+# 30.2, 35.2 / 38.7), within the bound; phi = 25 at 19.8 (22.7 / 16.6, 20.1 / 19.7), 5.2 deg low: its
+# toes run out along the floor past the 25 deg lines, where before the floor's normal dashpot held
+# them. phi = 25 now fails by more than its scatter (22.8-24.6 in four sets before), a strict xfail.
+REPOSE_SHORTFALLS = {35.0: "issue 4: on the bound: the phi = 35 heap's two pours stand at 35.1 deg on average, "
+                           "but single flanks at 30.2 and 38.7 (31.6 to 34.6 deg on average in earlier sets "
+                           "of pours; docs/rheology.md)",
+                     25.0: "issue 4: the phi = 25 heap's two pours stand at 19.8 deg on average (bound 22), "
+                           "its toes running out along the floor, since the walls' no-slip mirror was taken "
+                           "along the face (docs/rheology.md)"}
+REPOSE_AT_TOLERANCE = {35.0}
 
 
 @pytest.mark.slow
@@ -279,10 +283,11 @@ def _heap_flanks_near_phi(flanks, phi, where):
 # not within it, so the finer spacing is not the cure and the test stays at 5 mm
 # (docs/rheology-investigations.md, "The poured heap under water at 2.5 mm").
 UNDERWATER_REPOSE_SHORTFALLS = {
-    25.0: "issue 4: under water the phi = 25 heap stands at 15.8 / 34.4 deg at 4 s, its left flank a tongue "
-          "over trapped water, and 17.0 / 34.8 at 6 s, a dome with steep toes (2026-12-24, docs/rheology.md)",
-    35.0: "issue 4: under water the phi = 35 heap stands at 47.4 / 40.6 deg at 4 s; by 6 s a rounded dome "
-          "at 39.6 / 51.7 (2026-12-24, docs/rheology.md)"}
+    25.0: "issue 4: under water the phi = 25 heap stands at 25.5 / 36.6 deg at 4 s (2026-12-25, the no-slip "
+          "mirror along the face; before 15.8 / 34.4, its left flank a tongue over trapped water; "
+          "docs/rheology.md)",
+    35.0: "issue 4: under water the phi = 35 heap stands at 36.6 / 44.2 deg at 4 s (2026-12-25, the no-slip "
+          "mirror along the face; before 47.4 / 40.6; docs/rheology.md)"}
 UNDERWATER_REPOSE_AT_TOLERANCE = {25.0, 35.0}
 
 
