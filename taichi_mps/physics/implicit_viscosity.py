@@ -18,8 +18,8 @@ particles, then a serial sum of the chunks), never by float atomics whose order 
 the iterates, and so every run of a scene, are reproducible bit for bit (solver.deterministic).
 The pair weights do not change during a solve: `start_cg` makes the solve's one neighbour pass
 (`cache_row`), storing each list slot's weight w_ij (0 out of range and for walls) and each row's wall
-coefficient mu_i sum beta_j w_ij T_j (a 2 x 2 matrix), and the starting residuals, the Jacobi diagonal and every iteration
-apply K from them (`cached_row`), without a distance, a square root or a wall lookup per pair: a step of the
+coefficient mu_i sum beta_j w_ij T_j (a 2 x 2 matrix), and the starting residuals, the Jacobi
+diagonal and every iteration apply K from them (`cached_row`), without a distance, a square root or a wall lookup per pair: a step of the
 poured heap under water at 2.5 mm (17k particles), 80 % of it the solve, is 15-25 % shorter on two
 cores than with K recomputed from the positions each iteration, for 4 bytes per list slot (about 150
 per particle). A unit test holds K to a host-side evaluation of the formula above.

@@ -103,9 +103,9 @@ def viscous_finish(g: GridInfo, P: StepParams, i, nw, nbr: Ref, first: Ref, pos:
                    mat_kind: Ref, mat_rho: Ref, xi, ui, mui, bw, bvec, lap, plain, hyper, mirror, lap_new: Ref):
     """The viscous acceleration of particle i from its neighbour sums (lap = sum mu_ij du w, plain = sum
     du w, hyper = sum (lap_old_j - lap_old_i) w, mirror = sum of mirror_pair w over the moving
-    neighbours; bw = sum beta_j w along_face(n_j), bvec = sum fit_basis(r_ij) w over the walls): the walls' no-slip
-    mirror, the hyperviscosity with its wall terms, and lap_new[i] = lap(u)_i for the next step's
-    hyperviscosity. Shared by the predictor's pass and the fused pressure-gradient pass (pressure.py)."""
+    neighbours; bw = sum beta_j w along_face(n_j), bvec = sum fit_basis(r_ij) w over the walls): the
+    walls' no-slip mirror, the hyperviscosity with its wall terms, and lap_new[i] = lap(u)_i for the
+    next step's hyperviscosity. Shared by the predictor's pass and the fused pressure-gradient pass (pressure.py)."""
     coef = 2.0 * DIM / (P.lam * P.n0_lap)
     if P.no_slip:
         # the walls' mirrored velocities, -beta_j u_i along each face, summed once (u_i is common)
