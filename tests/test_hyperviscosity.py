@@ -76,6 +76,23 @@ def test_uniform_slip_has_no_inner_laplacian_and_the_mirror_drags_the_wall_rows(
     assert abs(np.sum(u * a)) < 1e-4 * slip * scale       # and no energy either way
 
 
+def test_motion_normal_to_a_wall_has_no_slip_response(ti_session):
+    """The no-slip mirror reverses only the velocity along a face (viscosity.along_face), so its slip
+    response B_i v_i (pressure.density_pressure) is along the face too: a channel's fluid moving
+    uniformly towards one wall and away from the other has none, where a slip along the walls of the
+    same speed has one at every wall row. Taken whole (B_i = sum beta_j w_ij I), the response to the
+    normal motion was a hyperviscous drag against a particle's approach to a wall."""
+    speed = 0.01
+    _, _, _, sim = _inner_laplacian(ti_session, lambda p: np.stack([0 * p[:, 0], speed + 0 * p[:, 0]], 1))
+    s = sim.state
+    normal = s.slip.to_numpy()[s.n_wall:s.n]
+    _, _, _, sim = _inner_laplacian(ti_session, lambda p: np.stack([speed + 0 * p[:, 0], 0 * p[:, 0]], 1))
+    along = sim.state.slip.to_numpy()[s.n_wall:s.n]
+    scale = np.abs(along[:, 0]).max()
+    assert scale > 0 and np.count_nonzero(np.abs(along[:, 0]) > 0.1 * scale) >= 40
+    assert np.abs(normal).max() < 1e-6 * scale, np.abs(normal).max() / scale
+
+
 @pytest.mark.parametrize("field", ["boundary layer", "noise"])
 def test_the_wall_term_never_adds_kinetic_energy(ti_session, field):
     """A boundary layer, faster away from the wall, is where a mirror term inside the inner Laplacian

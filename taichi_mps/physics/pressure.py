@@ -5,7 +5,8 @@ Three passes per step, at the predicted positions r*:
    pressure q_i = -alpha rho_i c0 l0 div(u*)_i, which damps compression waves and particle-scale noise
    but vanishes in shear flow and on a lattice at rest. It also finds each particle's nearest wall
    particle, used by the no-slip extrapolation and the wall-face guard, and, beside a no-slip wall,
-   the mirror's slip response B_i v_i that the hyperviscosity takes pairwise (viscosity.py).
+   the mirror's slip response B_i v_i that the hyperviscosity takes pairwise (viscosity.py), along
+   the faces only, as the mirror itself.
 2. `wall_pressure`: wall and dummy particles take the pressure of the fluid around them, extrapolated
    hydrostatically (p_w = sum_f (p_f + rho_f g.(r_w - r_f)) w / sum_f w), so the gradient near a wall
    sees a full, consistent neighbourhood.
@@ -52,8 +53,8 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref
         div = 0.0
         dw = reach
         jw = -1
-        sw = 0.0            # over the walls in the Laplacian's support: sum w_ij and sum s_j w_ij
-        ssw = 0.0
+        sw = ti.math.mat2(0.0)      # over the walls in the Laplacian's support: sum w_ij T_j and
+        ssw = ti.math.mat2(0.0)     # sum s_j w_ij T_j, T_j = along_face(n_j)
         for m in range(first[i], first[i + 1]):
             j = nbr[m]
             d = min_image(g, pos[j] - xi)
@@ -66,7 +67,7 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref
             if j < nw:                  # one square root for the wall sums and the nearest wall
                 r = ti.sqrt(r2)
                 if r2 < rl2:
-                    wl = weight(r, P.re_l)
+                    wl = weight(r, P.re_l) * along_face(wall_normal[j])
                     sw += wl
                     ssw += wall_depth[j] * wl
                 if wall_layer[j] == 0 and r < dw:
@@ -76,18 +77,19 @@ def density_pressure(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: Ref
         p[i] = pi
         q[i] = -P.bulk * mat_rho[mat[i]] * P.c0 * P.l0 * (DIM / P.n0) * div
         wnear[i] = jw
-        # the no-slip mirror's slip response B_i v_i: B_i = sum over walls of beta_j w_ij
-        # (beta_j = 1 + s_j / d_i) and v_i the velocity at the wall face, extrapolated from the
-        # particle by its quadratic fit; zero for every quadratic profile vanishing at the face
-        # (Couette, Poiseuille), B_i u for a uniform slip u (viscosity.mirror_pair)
+        # the no-slip mirror's slip response B_i v_i: B_i = sum over walls of beta_j w_ij T_j
+        # (beta_j = 1 + s_j / d_i, T_j = along_face(n_j), the part of a velocity the mirror reverses)
+        # and v_i the velocity at the wall face, extrapolated from the particle by its quadratic fit;
+        # zero for every quadratic profile vanishing at the face (Couette, Poiseuille) and for motion
+        # normal to the face, B_i u for a uniform slip u (viscosity.mirror_pair)
         s = ti.math.vec2(0.0, 0.0)
-        if P.no_slip and sw > 0.0:
+        if P.no_slip and sw[0, 0] + sw[1, 1] > 0.0:
             di = face_distance(g, P, i, pos, wnear, wall_normal, wall_depth)
             v = ui
             if jw >= 0:
                 v += velocity_fit(g, P, i, nw, nbr, first, pos, vel, xi, ui).transpose() @ \
                     fit_basis(-di * wall_normal[jw], P.re_l)
-            s = (sw + ssw / di) * v
+            s = (sw + ssw / di) @ v
         slip[i] = s
 
 

@@ -26,8 +26,9 @@ takes the particle's own extrapolation u_i + theta_i^T phi(r_ij), a weighted lea
 fit over its fluid neighbours (linear where they fix no curvature), so the inner Laplacian is exact
 near a wall for every quadratic field, a uniform slip included.
 Slip along a wall is answered by the no-slip mirror's slip response, taken pairwise (`mirror_pair`):
-s_i = B_i v_i, with B_i = sum over walls of beta_j w_ij (beta_j = 1 + s_j/d_i, the mirror's weights)
-and v_i the particle's fit extrapolated to the wall face. Its force on i is HYPER_MIRROR_SHARE nu4
+s_i = B_i v_i, with B_i = sum over walls of beta_j w_ij T_j (beta_j = 1 + s_j/d_i, the mirror's
+weights; T_j = along_face(n_j), since the mirror reverses only the velocity along the face) and v_i
+the particle's fit extrapolated to the wall face. Its force on i is HYPER_MIRROR_SHARE nu4
 coef^2 sum_j (s_j - s_i) w_ij: zero for every profile satisfying no-slip to second order, a drag on
 the wall rows and a push on the rows above for a slipping flow (what damps a tank's sloshing and
 circulation along its walls), momentum-conserving pair by pair. A pair whose term would add kinetic
