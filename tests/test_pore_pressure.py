@@ -178,3 +178,74 @@ def test_overburden_floor_is_the_pressure_normal_to_a_slope(ti_session, simulati
     cos_t = np.cos(np.radians(angle))
     expected = 2000.0 * 9.81 * cos_t * np.minimum(depths * cos_t, 3.1 * l0)
     np.testing.assert_allclose(out.to_numpy(), expected, rtol=2e-3)
+
+
+@pytest.mark.parametrize("sign", [-1.0, 1.0])
+def test_yield_pressure_takes_the_bulk_viscous_pressure_of_a_compression(ti_session, simulation, sign):
+    """The yield stress rests on the kernel average of p + q (pressure.pressure_correction): the
+    bulk-viscous pressure q = -alpha rho c0 l0 div(u) pushes compressed grains apart, and it presses
+    them together as much. A weightless dry sand block squeezed sideways, u = -eps (x - x_c), has
+    gamma_dot = eps and, inside, p + q of some 300 Pa: its apparent viscosity is mu_B + tan(phi)
+    (p + q) / eps within 5 % (87 Pa s here; 4-6 Pa s with the yield on p alone); pulled apart
+    (q < 0) it has no confinement and flows at mu_B."""
+    eps = 2.0
+    sim = simulation(BASE + SAND + tank((0.0, 0.0), (0.3, 0.3)) + box((0.1, 0.0), (0.2, 0.1), "sand"),
+                     ["scene.gravity=[0.0, 0.0]", "solver.sound_speed=20.0"])
+    s = sim.state
+    nw, n = s.n_wall, s.n
+    pos = s.pos.to_numpy()
+    vel = np.zeros_like(pos)
+    vel[nw:n, 0] = sign * eps * (pos[nw:n, 0] - 0.15)
+    s.vel.from_numpy(vel.astype(s.np_real))
+    sim.step(dt_cap=1e-5)
+    pos, mu, p, q = (a.to_numpy() for a in (s.pos, s.mu, s.p, s.q))    # the step sorts the particles
+    slot = np.arange(len(mu))
+    inner = (slot >= nw) & (slot < n) & (np.abs(pos[:, 0] - 0.15) < 0.02) & (np.abs(pos[:, 1] - 0.05) < 0.02)
+    assert inner.sum() >= 12
+    confining = np.maximum(p[inner] + q[inner], 0.0)
+    if sign < 0:
+        assert confining.min() > 200.0
+    else:
+        assert confining.max() == 0.0
+    np.testing.assert_allclose(mu[inner], 0.1 + np.tan(np.radians(30.0)) * confining / eps, rtol=0.05)
+
+
+def _sheared_block(simulation, overrides=()):
+    """A weightless dry sand block on the floor of a tank, sheared along the floor and squeezed
+    sideways, u = (gamma y - eps (x - x_c), 0) with gamma = eps = 2 /s, after one step: (positions,
+    apparent viscosities, p + q) of its particles, ordered by position."""
+    sim = simulation(BASE + SAND + tank((0.0, 0.0), (0.3, 0.3)) + box((0.1, 0.0), (0.2, 0.1), "sand"),
+                     ["scene.gravity=[0.0, 0.0]", "solver.sound_speed=20.0", *overrides])
+    s = sim.state
+    nw, n = s.n_wall, s.n
+    pos = s.pos.to_numpy()
+    vel = np.zeros_like(pos)
+    vel[nw:n, 0] = 2.0 * pos[nw:n, 1] - 2.0 * (pos[nw:n, 0] - 0.15)
+    s.vel.from_numpy(vel.astype(s.np_real))
+    sim.step(dt_cap=1e-5)
+    pos, mu, p, q = (a.to_numpy()[nw:n] for a in (s.pos, s.mu, s.p, s.q))    # the step sorts them
+    order = np.lexsort((pos[:, 0], pos[:, 1]))
+    return pos[order], mu[order], (p + q)[order]
+
+
+def test_yield_pressure_mirrors_the_particles_own_pressure_into_the_walls(ti_session, simulation):
+    """In the yield average a wall particle stands for the particle's own p + q, continued
+    hydrostatically (pressure.pressure_correction), not for the walls' extrapolated pressure: that is
+    the momentum equation's boundary value, built from every fluid in the wall's support, floored at
+    0 and without a bulk-viscous part, so that beside a free surface or in a compression it reads low
+    and the wall row loses its strength. The yield pressure is read back from two runs of a sheared,
+    squeezed block (_sheared_block): with cohesion alone (tau_y = c, 100 Pa) the apparent viscosity
+    gives each particle's shear rate, gamma_dot = c / (mu - mu_B), and with friction alone the yield
+    pressure p_s = (mu - mu_B) gamma_dot / tan(phi). In the bottom row, which sees the floor in its
+    support, and in the rows above, p_s is the particle's own p + q within 10 % (1.05 and 0.96-1.0);
+    with the walls' extrapolated pressure in the average the bottom row read 0.83."""
+    pos, mu_c, _ = _sheared_block(simulation, ["materials.sand.friction_angle=0", "materials.sand.cohesion=100"])
+    pos_f, mu, confining = _sheared_block(simulation)
+    np.testing.assert_allclose(pos_f, pos, atol=1e-9)
+    rate = 100.0 / (mu_c - 0.1)
+    ps = (mu - 0.1) * rate / np.tan(np.radians(30.0))
+    middle = np.abs(pos[:, 0] - 0.15) < 0.02
+    for rows in ((0.0, 0.01), (0.01, 0.07)):           # the bottom row, and rows clear of the floor
+        sel = middle & (pos[:, 1] > rows[0]) & (pos[:, 1] < rows[1])
+        assert sel.sum() >= 4 and confining[sel].min() > 200.0
+        np.testing.assert_allclose(ps[sel], confining[sel], rtol=0.10)

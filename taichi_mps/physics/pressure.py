@@ -16,10 +16,14 @@ Three passes per step, at the predicted positions r*:
    Submerged sand with a full support takes eq 5's sum times the corrective matrix (mps.corrected,
    `solver.submerged_sand_gradient`), exact on the deformed lattice its slow slump leaves.
    For Bingham materials it also takes the velocity gradient (eq 5 applied to u*, walls at their
-   mirrored no-slip velocity) and the kernel-averaged effective pressure, both over the grains'
+   mirrored no-slip velocity) and the kernel-averaged effective pressure (of p + q: the bulk-viscous
+   pressure that pushes the grains apart also presses them together), both over the grains'
    own neighbours (Bingham and wall particles: water flowing past the sand neither shears its
    skeleton nor carries its load), and sets the apparent viscosity of the next step (rheology.py,
-   pore_pressure.py).
+   pore_pressure.py). In that average a wall particle mirrors the particle's own p + q, continued
+   hydrostatically, as the no-slip mirror continues its velocity: the walls' own pressure (pass 2)
+   is the momentum equation's boundary value, floored at 0 and without q, and beside a free
+   surface it reads low, so the sand's wall row lost its strength there and slid down the wall.
    The bulk-viscous force uses d/n0 sum_j (q_i + q_j) r_ij/r^2 w, the exact negative adjoint of the
    divergence of pass 1 (wall particles carry q = 0), so it can only remove kinetic energy:
    sum_i u_i . F_i = -alpha c0 l0 sum_i rho_i (div u)_i^2 <= 0.
@@ -140,7 +144,7 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
         grad_u = ti.math.mat2(0.0)
         moment = ti.math.mat2(0.0)      # the corrective matrix's sum (mps.corrected)
         ni = 0.0
-        psum = p[i]
+        psum = p[i] + q[i]      # the yield pressure: the kernel average of p + q over the grains
         wsum = 1.0
         bingham = P.yield_stress and mat_kind[mat[i]] == BINGHAM
         pw = 0.0
@@ -181,7 +185,10 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
                 if bingham and (j < nw or mat_kind[mat[j]] == BINGHAM):
                     # the skeleton's own strain rate and pressure: the pore water flowing past the
                     # grains neither shears them nor carries their load
-                    psum += p[j] * w
+                    pj = p[j] + q[j]
+                    if j < nw:      # a wall mirrors the particle's own p + q, hydrostatically
+                        pj = p[i] + qi + mat_rho[mat[i]] * P.gravity.dot(d)
+                    psum += pj * w
                     wsum += w
                     du = vel[j] - ui
                     if j < nw and P.no_slip:
@@ -217,7 +224,9 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
         if bingham:
             # the yield stress on the kernel-averaged effective pressure: WC-MPS pressure scatters
             # from particle to particle, and a particle at p = 0 inside a sand body would flow as a
-            # liquid while its neighbours carry the load
+            # liquid while its neighbours carry the load. It takes p + q: a landing column's
+            # compression pressure q pushes its grains aside, and without friction they would slide
+            # along the floor on it (docs/rheology-investigations.md, "Why sand runs further")
             floor = overburden_floor(P, stop, xi, buoyant_density(P, mat_rho[mat[i]], pw))
             ps = ti.max(psum / wsum - pw, floor)
             mu[i] = apparent_viscosity(BINGHAM, mat_mu[m], mat_coh[m], mat_tan[m], mat_cap[m], ps,
