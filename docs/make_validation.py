@@ -113,7 +113,7 @@ def rheology_sections(out):
                      f"{'not by the end' if np.isnan(r['rest_time']) else format(r['rest_time'], '.1f')} | "
                      f"{r['steps']:,} | {r['wall_seconds']:.0f} s |"
                      for r in sorted((r for rs in runs.values() for r in rs), key=lambda r: (r["aspect"], r["across"])))
-    moving = [r for r in fine if r["rest_ratio"] >= 0.01]
+    moving = [r for rs in runs.values() for r in rs if r["rest_ratio"] >= 0.01]
     stops = [r["front_stop"] for rs in runs.values() for r in rs]
     parts.append(
         "## Granular column collapse\n\n`scenes/granular_collapse.toml`: a dry sand column (phi = 30 deg, "
@@ -132,17 +132,17 @@ def rheology_sections(out):
         "|---|---|---|---|---|---|---|---|---|---|\n" + rows + "\n\n"
         + runout_summary(fine) + f" At {V.COLLAPSE_COARSE} across the columns run out shorter; "
         "docs/rheology-investigations.md has runs at 40 across (\"Granular column collapse\"). "
-        + (f"Not at rest at the end: a = {', '.join(format(r['aspect'], 'g') for r in moving)}, "
-           f"at {', '.join(format(r['rest_ratio'], '.2%') for r in moving)} of sqrt(gH) (bound 1 %), "
-           "a shortfall of issue 4 (docs/rheology-investigations.md, which has other runs of the same "
-           "cases). " if moving
+        + ("Not at rest at the end: "
+           + ", ".join(f"a = {r['aspect']:g} at {r['across']} across ({r['rest_ratio']:.2%} of sqrt(gH))"
+                       for r in moving)
+           + " (bound 1 %), a shortfall of issue 4 (docs/rheology.md, \"Known shortfalls\"). " if moving
            else "Every deposit is at rest at the end. ")
         + "Wall times are as run on two cores, most of them beside another run. "
-        + "One run is one sample: runs that differ only at round-off (other output times, 2026-12-25) gave "
-        "a = 1 -6.9 / -7.7 % and a = 2 +22.8 / +23.0 % at 20 across. The fronts stop "
+        + "One run is one sample: runs that differ only at round-off (other output times) move a runout "
+        "by up to a few per cent (docs/rheology-investigations.md). The fronts stop "
         f"at {min(stops):.1f}-{max(stops):.1f} sqrt(H/g), about the 3 of the experiments (Lajeunesse et al. "
         "2005), and the deposits take longer to come to rest; docs/rheology-investigations.md has the "
-        "history (\"The wall's mirror along the face, re-measured\").\n")
+        "history (\"The yield on p + q, adopted\").\n")
     parts.append(sand_bed_section(out))
     return "\n".join(parts)
 

@@ -46,9 +46,8 @@ def test_bingham_channel_plug_converged(ti_session, tmp_path, cohesion):
 def test_granular_collapse_runout_and_rest(ti_session, tmp_path):
     """Dry column collapse, a = 2, 10 particles across: runout (L - L0)/L0 within 20 % of Lube et al.
     (2005), 1.2 a = 2.4, and the deposit at rest: no speed above 1 % of sqrt(g H) at the end
-    (8 sqrt(H/g), validation.COLLAPSE_END). On the bound: +19.5 % since 2026-12-25 (+3.9 % before
-    the no-slip mirror was taken along the face; at 20 across a = 2 runs out +23.8 %, a shortfall
-    of the slow test)."""
+    (8 sqrt(H/g), validation.COLLAPSE_END). -10.8 %, at rest (0.46 %) since the yield pressure
+    takes p + q (2026-12-25; +19.5 % before, with the yield on p alone)."""
     r = V.granular_collapse(tmp_path, 2.0)
     assert abs(r["error"]) < 0.20, f"runout {r['runout']:.2f} against {r['expected']:.2f}"
     assert r["rest_ratio"] < 0.01, f"still moving at {r['rest_ratio']:.1%} of sqrt(gH)"
@@ -69,19 +68,16 @@ def test_settling_times_of_a_collapse_history():
 
 
 # Judged at 8 sqrt(H/g) (validation.COLLAPSE_END), by when every deposit has come to rest. Measured
-# 2026-12-25 at 20 across (validation.COLLAPSE_FINE), since the walls' no-slip mirror reverses only
-# the velocity along a face (docs/method.md): runouts -2.9, -7.8, +23.8, +2.9, +0.8 % for a = 0.5, 1,
-# 2, 4, 8, every deposit at rest (0.20-0.51 % of sqrt(gH) at the end). a = 1 in two more runs (outputs
-# every 1/47 and 1/53 of the run) -6.9 / -7.7 %, at rest; a = 2 +22.8 / +23.0 %. Before (the mirror's
-# normal part a viscous dashpot at the floor): -1.3, +13.0, +12.9, -5.2, +13.3 %, and a = 1 not at
-# rest in two of four runs (a patch of the upper flank sliding again, 1.28-1.52 %). At 10 across the
-# runouts are -10.5, -8.9, +19.5, -8.9 % for a = 0.5 to 4 (docs/validation.md has both resolutions).
+# 2026-12-25 at 20 across (validation.COLLAPSE_FINE), since the yield pressure takes p + q, the
+# walls mirroring the particle's own, and the slip response is taken along the faces: runouts -11.0,
+# -3.6, +8.4, +1.5, -5.5 % for a = 0.5, 1, 2, 4, 8, every deposit at rest (0.39-0.70 % of sqrt(gH)
+# at the end). Before, with the yield on p alone: -2.9, -7.8, +23.8, +2.9, +0.8 %, a = 2 past the
+# bound in three runs. At 10 across the runouts are -13.8, -12.2, -10.8, -10.4, -16.4 % for a = 0.5
+# to 8, at 0.46-0.98 % and a = 8 at 2.06 %, not at rest (docs/validation.md has both resolutions;
+# docs/rheology-investigations.md, "The yield on p + q, adopted").
 # Aspect ratios that do not yet hold, with the reason (strict xfail), and those within a few per cent
 # of a bound, where a run may land on either side (not strict).
-COLLAPSE_SHORTFALLS = {2.0: "issue 4: a = 2 runs out +22.8 to +23.8 % in three runs at 20 across (bound 20 %): "
-                            "2.97 L0, on the law's tall-column branch 1.9 a^(2/3) = 3.02 rather than 1.2 a = "
-                            "2.4 (docs/rheology-investigations.md, \"The wall's mirror along the face, "
-                            "re-measured\")"}
+COLLAPSE_SHORTFALLS = {}
 COLLAPSE_AT_TOLERANCE = set()
 
 
@@ -241,13 +237,11 @@ def test_the_heap_is_its_contiguous_body():
 # 30.2, 35.2 / 38.7), within the bound; phi = 25 at 19.8 (22.7 / 16.6, 20.1 / 19.7), 5.2 deg low: its
 # toes run out along the floor past the 25 deg lines, where before the floor's normal dashpot held
 # them. phi = 25 now fails by more than its scatter (22.8-24.6 in four sets before), a strict xfail.
-REPOSE_SHORTFALLS = {35.0: "issue 4: on the bound: the phi = 35 heap's two pours stand at 35.1 deg on average, "
-                           "but single flanks at 30.2 and 38.7 (31.6 to 34.6 deg on average in earlier sets "
-                           "of pours; docs/rheology.md)",
-                     25.0: "issue 4: the phi = 25 heap's two pours stand at 19.8 deg on average (bound 22), "
-                           "its toes running out along the floor, since the walls' no-slip mirror was taken "
-                           "along the face (docs/rheology.md)"}
-REPOSE_AT_TOLERANCE = {35.0}
+# Since the yield pressure takes p + q and the slip response is taken along the faces (2026-12-25):
+# phi = 25 at 24.4 (26.2 / 27.5, 20.1 / 23.8), phi = 35 at 35.8 (38.0 / 36.7, 35.6 / 32.8), both
+# within the bound (docs/rheology-investigations.md, "The yield on p + q, adopted").
+REPOSE_SHORTFALLS = {}
+REPOSE_AT_TOLERANCE = set()
 
 
 @pytest.mark.slow
@@ -306,7 +300,8 @@ def test_poured_heap_under_water_stands_at_the_friction_angle(ti_session, tmp_pa
 # 2026-12-15, with the corrected gradient of submerged sand: phi = 25 comes to rest at 25.9 / 24.3 deg,
 # phi = 35 at 35.6 / 34.2 (with eq 5, 2026-12-14: 25.8 / 24.7 and 33.4 / 35.0; with the vertical overburden
 # as the floor 26.6 / 26.0 and 37.3 / 38.1, outside the bound; docs/rheology.md). 2026-12-24, once sand
-# pushing through the water sets no sand surface: 24.4 / 24.4 and 35.6 / 34.2.
+# pushing through the water sets no sand surface: 24.4 / 24.4 and 35.6 / 34.2. Since the yield pressure
+# takes p + q and the slip response is taken along the faces (2026-12-25): 25.4 / 27.1 and 32.9 / 36.9.
 SUBMERGED_SLOPE_SHORTFALLS = {}
 
 
@@ -326,10 +321,10 @@ def test_submerged_slope_slumps_to_the_friction_angle(ti_session, tmp_path, phi)
 # 23.8 / 23.3 and 38.4 / 36.1 (docs/rheology.md).
 # Measured 2026-12-25 since the walls' no-slip mirror reverses only the velocity along a face: 23.7 /
 # 23.1 deg for phi = 25, 32.1 / 32.3 for phi = 35 (before, with the mirror's normal part a viscous
-# dashpot at the floor: 22.3 / 21.9 and 32.6 / 31.4).
-DRY_SLOPE_SHORTFALLS = {35.0: "issue 4: on the bound: the dry slump runs to 32.1 / 32.3 deg for phi = 35 "
-                              "(bound 32; docs/rheology.md)"}
-DRY_SLOPE_AT_TOLERANCE = {35.0}
+# dashpot at the floor: 22.3 / 21.9 and 32.6 / 31.4). Since the yield pressure takes p + q and the
+# slip response is taken along the faces (2026-12-25): 23.7 / 24.5 and 34.1 / 34.0.
+DRY_SLOPE_SHORTFALLS = {}
+DRY_SLOPE_AT_TOLERANCE = set()
 
 
 @pytest.mark.slow
@@ -351,10 +346,10 @@ def _slope_at_rest_near_phi(r, phi, where):
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="issue 4: under water a 55 deg wedge (phi = 30) is still slumping at 1.5 s, 4.4 "
-                   "cm high with flanks at 41.5 / 39.6 deg, and reaches 32.8 / 32.4 deg by 3 s, where the "
-                   "same wedge in air is down to 3.3 cm and 21-25 deg by 1 s (2026-12-15; with eq 5 it "
-                   "stopped at 5.9 cm by 0.5 s; docs/rheology.md)")
+                   reason="issue 4: under water a 55 deg wedge (phi = 30) is still slumping at 1.5 s, "
+                   "with flanks at 39.8 / 27.9 deg at 2.6 cm/s (2026-12-25, the yield on p + q; 41.5 / "
+                   "39.6 on 12-15, 32.8 / 32.4 deg by 3 s), where the same wedge in air is down to 3.3 cm "
+                   "and 21-25 deg by 1 s (with eq 5 it stopped at 5.9 cm by 0.5 s; docs/rheology.md)")
 def test_steep_submerged_wedge_slumps_below_phi_plus_three(ti_session, tmp_path):
     """A submerged wedge far steeper than phi (55 deg on a 12 cm base, phi = 30, 1.5 s at 5 mm) must
     fail and come down to phi or below: a collapse may run out past the angle of repose (in air this
