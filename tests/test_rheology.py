@@ -277,11 +277,12 @@ def _heap_flanks_near_phi(flanks, phi, where):
 # not within it, so the finer spacing is not the cure and the test stays at 5 mm
 # (docs/rheology-investigations.md, "The poured heap under water at 2.5 mm").
 UNDERWATER_REPOSE_SHORTFALLS = {
-    25.0: "issue 4: under water the phi = 25 heap stands at 25.5 / 36.6 deg at 4 s (2026-12-25, the no-slip "
-          "mirror along the face; before 15.8 / 34.4, its left flank a tongue over trapped water; "
+    25.0: "issue 4: under water the phi = 25 heap stands at 30.1 / 39.4 deg at 4 s, its right flank still "
+          "sliding at 3 cm/s (2026-12-25, the yield on p + q; before 25.5 / 36.6, and 15.8 / 34.4; "
           "docs/rheology.md)",
-    35.0: "issue 4: under water the phi = 35 heap stands at 36.6 / 44.2 deg at 4 s (2026-12-25, the no-slip "
-          "mirror along the face; before 47.4 / 40.6; docs/rheology.md)"}
+    35.0: "issue 4: under water the phi = 35 heap stands at 29.6 / 29.0 deg at 4 s, at rest, a peak with a "
+          "clump at its left toe and a long right tail (2026-12-25, the yield on p + q; before 36.6 / 44.2, "
+          "and 47.4 / 40.6; docs/rheology.md)"}
 UNDERWATER_REPOSE_AT_TOLERANCE = {25.0, 35.0}
 
 
