@@ -98,7 +98,7 @@ def bundled(ti_session, tmp_path_factory):
                    "of a deposit 1 cm particles across: 22.1 / 34.1 deg for phi = 30 (2026-12-15), 35.0 / "
                    "29.4 before the corrected gradient of submerged sand (docs/rheology.md), 22.4 deg and no "
                    "right flank to fit (2026-12-24), 59.7 / 10.3 deg since the walls' no-slip mirror reverses only "
-                   "the velocity along a face (2026-12-25)")
+                   "the velocity along a face, 49.1 / 17.8 since the yield takes p + q (2026-12-25)")
 def test_the_bundled_discharge_settles_into_a_mound_no_steeper_than_phi_plus_5(bundled):
     """A mound at least three spacings high, both flanks measurable and no steeper than phi + 5
     degrees, no sand above the water."""
@@ -117,7 +117,8 @@ def test_the_bundled_discharge_settles_into_a_mound_no_steeper_than_phi_plus_5(b
                    "with a ragged top, and submerged sand keeps steep toes (docs/rheology.md): 24 / 29 deg at "
                    "rest (2026-12-15), today 22.4 deg and a 4.8 cm cliff for the right flank; before suspended "
                    "sand sank, 24.1 / 22.5 deg at 1.1 cm/s (docs/sand-discharge.md); 59.7 / 10.3 deg at 1.04 cm/s "
-                   "since the mirror along the face (2026-12-25)")
+                   "since the mirror along the face, 49.1 / 17.8 at 2.1 cm/s since the yield takes p + q "
+                   "(2026-12-25)")
 def test_the_bundled_discharge_mound_stands_near_its_angle_of_repose(bundled):
     """What a laboratory mound does: flanks within 10 degrees of phi, at rest (the mound's particles
     below 1 cm/s; grains still settling through the water are not the mound). Measured 2026-12-15
