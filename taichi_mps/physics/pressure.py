@@ -144,7 +144,8 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
         grad_u = ti.math.mat2(0.0)
         moment = ti.math.mat2(0.0)      # the corrective matrix's sum (mps.corrected)
         ni = 0.0
-        psum = p[i] + q[i]      # the yield pressure: the kernel average of p + q over the grains
+        pqi = p[i] + qi
+        psum = pqi              # the yield pressure: the kernel average of p + q over the grains
         wsum = 1.0
         bingham = P.yield_stress and mat_kind[mat[i]] == BINGHAM
         pw = 0.0
@@ -185,9 +186,11 @@ def pressure_correction(g: GridInfo, P: StepParams, nw: ti.i32, n: ti.i32, nbr: 
                 if bingham and (j < nw or mat_kind[mat[j]] == BINGHAM):
                     # the skeleton's own strain rate and pressure: the pore water flowing past the
                     # grains neither shears them nor carries their load
-                    pj = p[j] + q[j]
+                    pj = 0.0
                     if j < nw:      # a wall mirrors the particle's own p + q, hydrostatically
-                        pj = p[i] + qi + mat_rho[mat[i]] * P.gravity.dot(d)
+                        pj = pqi + mat_rho[mat[i]] * P.gravity.dot(d)
+                    else:
+                        pj = p[j] + q[j]
                     psum += pj * w
                     wsum += w
                     du = vel[j] - ui
